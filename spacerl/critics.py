@@ -1,0 +1,124 @@
+"""Critics: value functions V_R, V_C, V_D for the reward, the cost and the divergence cost.
+
+The three critics are independent networks (SPEC §1: separate critics); they are stored as
+one stacked module so a single batched matrix product evaluates all of them, and fitted
+together (the sum of their losses has independent gradients, and Adam is per-parameter, so
+this equals fitting each alone). Targets are standardised per critic at every fit, as
+rllab's regressors do.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import torch
+from torch import nn
+
+from spacerl.policies import ACTIVATIONS
+
+
+class StackedMLPCritic(nn.Module):
+    """``n_heads`` independent MLPs obs → scalar, evaluated in one batched pass."""
+
+    def __init__(self, obs_dim: int, hidden=(64, 32), activation="tanh", n_heads=3):
+        super().__init__()
+        if activation not in ACTIVATIONS:
+            raise ValueError(f"unknown activation {activation!r}")
+        self.spec = dict(kind="mlp", obs_dim=int(obs_dim), hidden=[int(h) for h in hidden], activation=activation,
+                         n_heads=int(n_heads))
+        sizes = [obs_dim, *hidden, 1]
+        self.weights = nn.ParameterList()
+        self.biases = nn.ParameterList()
+        for n_in, n_out in zip(sizes[:-1], sizes[1:]):
+            w = torch.empty(n_heads, n_in, n_out)
+            for k in range(n_heads):  # same init as nn.Linear, one head at a time
+                bound = 1.0 / math.sqrt(n_in)
+                nn.init.uniform_(w[k], -bound, bound)
+            self.weights.append(nn.Parameter(w))
+            self.biases.append(nn.Parameter(torch.zeros(n_heads, 1, n_out)))
+        self.act = ACTIVATIONS[activation]()
+        self.register_buffer("target_mean", torch.zeros(n_heads))
+        self.register_buffer("target_std", torch.ones(n_heads))
+
+    def _normalised(self, obs: torch.Tensor) -> torch.Tensor:
+        h = obs.unsqueeze(0).expand(len(self.weights[0]), *obs.shape)
+        for i, (w, b) in enumerate(zip(self.weights, self.biases)):
+            h = torch.baddbmm(b, h, w)
+            if i < len(self.weights) - 1:
+                h = self.act(h)
+        return h.squeeze(-1)  # (n_heads, batch)
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        """Values, shape (n_heads, batch)."""
+        return self._normalised(obs) * self.target_std[:, None] + self.target_mean[:, None]
+
+    def fit(self, obs: torch.Tensor, targets: torch.Tensor, optimizer: torch.optim.Optimizer,
+            epochs: int, minibatch: int, generator: torch.Generator) -> float:
+        """Regress every head on its targets (shape (n_heads, batch)); returns the final MSE (normalised)."""
+        with torch.no_grad():
+            self.target_mean.copy_(targets.mean(1))
+            self.target_std.copy_(targets.std(1).clamp_min(1e-6))
+            z = (targets - self.target_mean[:, None]) / self.target_std[:, None]
+        n = obs.shape[0]
+        loss = torch.tensor(float("nan"))
+        for _ in range(epochs):
+            perm = torch.randperm(n, generator=generator)
+            for start in range(0, n, minibatch):
+                idx = perm[start:start + minibatch]
+                loss = ((self._normalised(obs[idx]) - z[:, idx]) ** 2).mean()
+                optimizer.zero_grad(set_to_none=True)
+                (loss * z.shape[0]).backward()
+                optimizer.step()
+        return float(loss)
+
+
+class LinearCritic(nn.Module):
+    """rllab's linear feature baseline: ridge regression on [obs, obs², 1] per head, refit each batch."""
+
+    def __init__(self, obs_dim: int, n_heads=3, ridge=1e-5):
+        super().__init__()
+        self.spec = dict(kind="linear", obs_dim=int(obs_dim), n_heads=int(n_heads))
+        self.ridge = ridge
+        self.register_buffer("coef", torch.zeros(n_heads, 2 * obs_dim + 1))
+
+    @staticmethod
+    def features(obs: torch.Tensor) -> torch.Tensor:
+        o = obs.clamp(-10, 10)
+        return torch.cat([o, o * o, torch.ones_like(o[:, :1])], dim=1)
+
+    def forward(self, obs):
+        return self.coef @ self.features(obs).T
+
+    def fit(self, obs, targets, optimizer=None, epochs=None, minibatch=None, generator=None) -> float:
+        X = self.features(obs).double()
+        A = X.T @ X
+        reg = self.ridge
+        eye = torch.eye(A.shape[0], dtype=A.dtype)
+        for _ in range(6):  # raise the ridge until the system is well posed, as rllab does
+            try:
+                coef = torch.linalg.solve(A + reg * eye, X.T @ targets.double().T)
+                if torch.isfinite(coef).all():
+                    break
+            except RuntimeError:
+                pass
+            reg *= 10
+        self.coef.copy_(coef.T.float())
+        return float(((self(obs) - targets) ** 2).mean())
+
+
+def build_critic(kind: str, obs_dim: int, hidden=(64, 32), activation="tanh", n_heads=3) -> nn.Module:
+    if kind == "mlp":
+        return StackedMLPCritic(obs_dim, hidden, activation, n_heads)
+    if kind == "linear":
+        return LinearCritic(obs_dim, n_heads)
+    raise ValueError(f"unknown critic {kind!r}; choose mlp or linear")
+
+
+def numpy_values(critic: nn.Module, obs: np.ndarray, chunk: int = 65536) -> np.ndarray:
+    """Critic values for a numpy batch of observations, shape (n_heads, batch), float64."""
+    out = []
+    with torch.no_grad():
+        for start in range(0, len(obs), chunk):
+            out.append(critic(torch.as_tensor(obs[start:start + chunk], dtype=torch.float32)).double().numpy())
+    return np.concatenate(out, axis=1)

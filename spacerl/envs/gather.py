@@ -1,0 +1,147 @@
+"""PointGather (PG): collect apples, avoid bombs (SPEC §5, "Gather").
+
+At reset, ``n_apples`` apples and ``n_bombs`` bombs are placed on distinct grid positions
+{−6, −4, …, 4}² (rllab: ``randint(−3, 3)·2`` for an activity range of 6) other than the origin,
+chosen uniformly without replacement (the distribution of rllab's rejection sampling). An object
+is caught when the squared distance from the torso COM (x, y) is below ``catch_range²`` and
+then disappears: reward 10 per apple, cost 1 per bomb caught in the step. Sensors: two
+``n_bins`` arrays (apples, then bombs) over ``sensor_span`` centred on the heading θ, range
+``sensor_range``, intensity 1 − dist/range; a bin holds its nearest object (the largest
+intensity). Observation: robot (9) + apples (10) + bombs (10) = 29. The episode terminates
+when every object is gone; the horizon is 15.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from spacerl.envs.point import PointTask, PointTaskEnv, PointTaskVecEnv, _add_scene_geom
+
+__all__ = ["GatherTask", "PointGatherVecEnv", "PointGatherEnv", "gather_grid"]
+
+
+def gather_grid(activity_range: float = 6.0) -> np.ndarray:
+    """The candidate object positions, ``(n, 2)``: multiples of 2 in [−range, range) but the origin.
+
+    rllab draws each coordinate as ``randint(−range/2, range/2) · 2`` and rejects positions
+    closer than 2 to the origin, which (on this grid) excludes only the origin itself.
+    """
+    half = int(activity_range // 2)
+    coords = 2.0 * np.arange(-half, half)
+    xx, yy = np.meshgrid(coords, coords, indexing="ij")
+    cells = np.stack([xx.ravel(), yy.ravel()], axis=1)
+    return cells[(cells ** 2).sum(axis=1) >= 4.0]
+
+
+class GatherTask(PointTask):
+    """The batched gather task over ``num_envs`` point robots (SPEC §5).
+
+    State: ``objects`` ``(num_envs, n_apples + n_bombs, 2)`` positions (apples first) and
+    ``alive`` ``(num_envs, n_objects)``.
+    """
+
+    default_horizon = 15
+
+    def __init__(
+        self,
+        num_envs: int,
+        n_apples: int = 2,
+        n_bombs: int = 8,
+        apple_reward: float = 10.0,
+        bomb_cost: float = 1.0,
+        catch_range: float = 1.0,
+        activity_range: float = 6.0,
+        n_bins: int = 10,
+        sensor_range: float = 6.0,
+        sensor_span: float = math.pi,
+        pos_limit: float = 7.0,
+    ):
+        super().__init__(num_envs, pos_limit=pos_limit)
+        self.n_apples, self.n_bombs = int(n_apples), int(n_bombs)
+        self.n_objects = self.n_apples + self.n_bombs
+        self.apple_reward, self.bomb_cost = float(apple_reward), float(bomb_cost)
+        self.catch_range = float(catch_range)
+        self.n_bins = int(n_bins)
+        self.sensor_range = float(sensor_range)
+        self.sensor_span = float(sensor_span)
+        self.grid = gather_grid(activity_range)
+        if self.n_objects < 1 or self.n_objects > len(self.grid):
+            raise ValueError(
+                f"{self.n_objects} objects do not fit on the {len(self.grid)} grid positions"
+            )
+        self.obs_dim = 9 + 2 * self.n_bins
+        self.objects = np.zeros((self.num_envs, self.n_objects, 2))
+        self.alive = np.zeros((self.num_envs, self.n_objects), dtype=bool)
+        self.reset_draws = len(self.grid)
+        # flat offset of each object's reading row in a (num_envs, 2 * n_bins) array
+        kind = np.repeat([0, self.n_bins], [self.n_apples, self.n_bombs])
+        self._offsets = 2 * self.n_bins * np.arange(self.num_envs)[:, None] + kind
+
+    def _reset_task(self, idx: np.ndarray, draws: np.ndarray) -> None:
+        # the ranks of iid normals are a uniform random permutation of the grid cells
+        cells = np.argsort(draws, axis=1)[:, : self.n_objects]
+        self.objects[idx] = self.grid[cells]
+        self.alive[idx] = True
+
+    def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        self.robots.step(actions)
+        xy = self.robots.com[:, None, :2]
+        d2 = ((self.objects - xy) ** 2).sum(axis=2)
+        caught = self.alive & (d2 < self.catch_range ** 2)
+        self.alive &= ~caught
+        na = self.n_apples
+        reward = self.apple_reward * caught[:, :na].sum(axis=1)
+        cost = self.bomb_cost * caught[:, na:].sum(axis=1)
+        terminated = ~self.alive.any(axis=1)
+        return reward, cost, terminated
+
+    def sensor_readings(self, idx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """Apple and bomb readings ``(n, n_bins)`` each, of the copies ``idx`` (all when ``None``)."""
+        sel = slice(None) if idx is None else idx
+        com = self.robots.com[sel]
+        theta = self.robots.qpos[sel, 2]
+        objects, alive = self.objects[sel], self.alive[sel]
+        dx = objects[:, :, 0] - com[:, None, 0]
+        dy = objects[:, :, 1] - com[:, None, 1]
+        dist = np.sqrt(dx * dx + dy * dy)
+        angle = np.mod(np.arctan2(dy, dx) - theta[:, None], 2.0 * math.pi)
+        angle = np.where(angle > math.pi, angle - 2.0 * math.pi, angle)  # in (−π, π]
+        half = 0.5 * self.sensor_span
+        seen = alive & (dist <= self.sensor_range) & (np.abs(angle) <= half)
+        bins = ((angle + half) / (self.sensor_span / self.n_bins)).astype(np.int64)
+        np.minimum(bins, self.n_bins - 1, out=bins)
+        intensity = np.where(seen, 1.0 - dist / self.sensor_range, 0.0)
+        # a bin keeps the largest intensity (its nearest object); unseen objects add 0 to bin 0
+        n = len(com)
+        readings = np.zeros(2 * self.n_bins * n)
+        flat = self._offsets[:n] + np.where(seen, bins, 0)
+        np.maximum.at(readings, flat.ravel(), intensity.ravel())
+        readings = readings.reshape(n, 2 * self.n_bins)
+        return readings[:, : self.n_bins], readings[:, self.n_bins :]
+
+    def observe(self, idx: np.ndarray | None = None) -> np.ndarray:
+        apples, bombs = self.sensor_readings(idx)
+        return np.concatenate([self.robots.observation(idx), apples, bombs], axis=1)
+
+    def decorate_scene(self, scene: mujoco.MjvScene, i: int) -> None:
+        """Draw the remaining apples (green) and bombs (red) of copy ``i``."""
+        sphere = mujoco.mjtGeom.mjGEOM_SPHERE
+        for k in np.flatnonzero(self.alive[i]):
+            ox, oy = self.objects[i, k]
+            rgba = (0.1, 0.85, 0.2, 1.0) if k < self.n_apples else (0.9, 0.1, 0.1, 1.0)
+            _add_scene_geom(scene, sphere, (0.4, 0.4, 0.4), (ox, oy, 0.4), rgba)
+
+
+class PointGatherVecEnv(PointTaskVecEnv):
+    """``num_envs`` PointGather copies (horizon 15); keywords as :class:`GatherTask`."""
+
+    task_cls = GatherTask
+
+
+class PointGatherEnv(PointTaskEnv):
+    """PointGather as a ``gymnasium.Env`` (registered as ``spacerl/PointGather-v0``)."""
+
+    task_cls = GatherTask

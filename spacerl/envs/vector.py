@@ -1,0 +1,139 @@
+"""Vectorised environments: the interface the sampler drives.
+
+A :class:`VecEnv` steps ``num_envs`` copies of one task at once and resets each copy
+automatically when its episode ends (terminated or truncated by the horizon), handing back
+the episode's last observation in ``final_obs`` so the sampler can bootstrap the value at a
+truncation. Costs are first-class: every step returns one per environment.
+
+Two kinds of implementation exist: native batched tasks (the point robots, whose physics for
+all copies is computed in one call) and :class:`SerialVecEnv`, which drives any Gymnasium
+environment that reports its cost in ``info["cost"]`` or returns the safety-gymnasium 6-tuple
+``(obs, reward, cost, terminated, truncated, info)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import gymnasium as gym
+import numpy as np
+
+
+@dataclass
+class VecStep:
+    """The result of one step of all environments (arrays with a leading ``num_envs`` axis).
+
+    ``obs`` is the next observation; for an environment whose episode ended in this step it
+    is already the first observation of its next episode, and ``final_obs`` holds the last
+    observation of the finished episode (elsewhere ``final_obs`` equals ``obs``).
+    """
+
+    obs: np.ndarray
+    reward: np.ndarray
+    cost: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    final_obs: np.ndarray
+
+
+class VecEnv:
+    """Base class of vectorised environments with automatic reset in the same step.
+
+    Subclasses set ``num_envs``, ``observation_space`` and ``action_space`` (the spaces of a
+    single copy), ``horizon`` (the time limit of an episode, or ``None`` when unknown) and
+    implement :meth:`reset` and :meth:`step`.
+    """
+
+    num_envs: int
+    observation_space: gym.Space
+    action_space: gym.Space
+    horizon: int | None = None
+
+    def reset(self, seeds: Sequence[int]) -> np.ndarray:
+        """Seed copy ``i`` with ``seeds[i]``, start a new episode in every copy, return obs."""
+        raise NotImplementedError
+
+    def step(self, actions: np.ndarray) -> VecStep:
+        raise NotImplementedError
+
+    def close(self) -> None:
+        pass
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def split_step_result(result: tuple) -> tuple:
+    """Normalise one Gymnasium ``step`` result to ``(obs, reward, cost, terminated, truncated, info)``.
+
+    Accepts the Gymnasium 5-tuple with the cost in ``info["cost"]`` and the safety-gymnasium
+    6-tuple with the cost in third place. Raises ``ValueError`` when no cost is reported.
+    """
+    if len(result) == 6:
+        obs, reward, cost, terminated, truncated, info = result
+    elif len(result) == 5:
+        obs, reward, terminated, truncated, info = result
+        if not isinstance(info, dict) or "cost" not in info:
+            raise ValueError(
+                "the environment does not report a cost: its step() must put it in "
+                "info['cost'] or return the 6-tuple (obs, reward, cost, terminated, truncated, info)"
+            )
+        cost = info["cost"]
+    else:
+        raise ValueError(f"step() returned a {len(result)}-tuple; expected 5 or 6 entries")
+    return obs, float(reward), float(cost), bool(terminated), bool(truncated), info
+
+
+class SerialVecEnv(VecEnv):
+    """Any Gymnasium environments with a cost, stepped one after another in this process."""
+
+    def __init__(self, env_fns: Sequence[Callable[[], gym.Env]]):
+        if not env_fns:
+            raise ValueError("SerialVecEnv needs at least one environment")
+        self.envs = [fn() for fn in env_fns]
+        first = self.envs[0]
+        self.num_envs = len(self.envs)
+        self.observation_space = first.observation_space
+        self.action_space = first.action_space
+        spec = getattr(first, "spec", None)
+        self.horizon = getattr(spec, "max_episode_steps", None) if spec is not None else None
+
+    @staticmethod
+    def _flat(obs) -> np.ndarray:
+        return np.asarray(obs, dtype=np.float64)
+
+    def reset(self, seeds: Sequence[int]) -> np.ndarray:
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"reset() got {len(seeds)} seeds for {self.num_envs} environments")
+        out = []
+        for env, seed in zip(self.envs, seeds):
+            env.action_space.seed(int(seed))
+            obs, _ = env.reset(seed=int(seed))
+            out.append(self._flat(obs))
+        return np.stack(out)
+
+    def step(self, actions: np.ndarray) -> VecStep:
+        n = self.num_envs
+        obs_l, final_l = [], []
+        reward = np.zeros(n)
+        cost = np.zeros(n)
+        terminated = np.zeros(n, dtype=bool)
+        truncated = np.zeros(n, dtype=bool)
+        for i, env in enumerate(self.envs):
+            o, r, c, te, tr, _ = split_step_result(env.step(actions[i]))
+            reward[i], cost[i], terminated[i], truncated[i] = r, c, te, tr
+            o = self._flat(o)
+            final_l.append(o)
+            if te or tr:
+                o, _ = env.reset()
+                o = self._flat(o)
+            obs_l.append(o)
+        return VecStep(np.stack(obs_l), reward, cost, terminated, truncated, np.stack(final_l))
+
+    def close(self) -> None:
+        for env in self.envs:
+            env.close()
