@@ -70,7 +70,7 @@ class StackedMLPCritic(nn.Module):
                 optimizer.zero_grad(set_to_none=True)
                 (loss * z.shape[0]).backward()
                 optimizer.step()
-        return float(loss)
+        return float(loss.detach())
 
 
 class LinearCritic(nn.Module):

@@ -1,0 +1,54 @@
+"""Making the paper's three kinds of baseline policy with this library's own algorithms (SPEC §4).
+
+* ``cost``: PCPO with a zero cost limit, giving J_C(π_B) ≈ 0 (and a sub-optimal reward);
+* ``reward``: TRPO, ignoring the cost, giving J_C(π_B) > h_C;
+* ``near``: PCPO with the task's own limit, giving J_C(π_B) ≈ h_C.
+
+Each is trained for a small budget (so it stays sub-optimal), then measured on fresh episodes;
+the policy file records the measured J_R and J_C and the command that made it.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from spacerl.baselines import BUILTIN_KINDS
+from spacerl.checkpoint import save_policy
+from spacerl.config import TABLE1
+from spacerl.errors import SpaceRLError
+from spacerl.evaluate import evaluate
+from spacerl.tasks import env_id, task_name
+
+KIND_SETTINGS = {
+    "cost": dict(algo="pcpo", h_c=0.0),
+    "reward": dict(algo="trpo"),
+    "near": dict(algo="pcpo"),
+}
+
+
+def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str | Path, seed: int = 0,
+                   eval_episodes: int = 1000, progress: bool = True) -> dict:
+    """Train a baseline of ``kind`` for ``task`` and write it to ``out``; returns its measured info."""
+    from spacerl.api import train
+
+    if kind not in BUILTIN_KINDS:
+        raise SpaceRLError(f"unknown baseline kind {kind!r}; choose cost, reward or near")
+    env_id(task)
+    name = task_name(task)
+    out = Path(out)
+    run_dir = out.with_name(out.name + ".run")
+    result = train(task, run_dir=run_dir, updates=updates, batch_size=batch_size, seed=seed, progress=progress,
+                   **KIND_SETTINGS[kind])
+    preset = TABLE1.get(name)
+    gamma = preset.gamma if preset else 0.995
+    ev = evaluate(result.policy, task, eval_episodes, seed=seed + 1, gamma=gamma).summary()
+    info = dict(
+        task=name, kind=kind, algo=KIND_SETTINGS[kind]["algo"], updates=updates, batch_size=batch_size, seed=seed,
+        J_R=ev["return_discounted"][0], J_R_std=ev["return_discounted"][1], J_C=ev["cost"][0], J_C_std=ev["cost"][1],
+        undiscounted_return=ev["return"][0], eval_episodes=eval_episodes,
+        h_c=preset.h_c if preset else None,
+        command=f"spacerl baseline train --task {name} --kind {kind} --updates {updates} "
+                f"--batch-size {batch_size} --seed {seed} --out {out.name}",
+    )
+    save_policy(out, result.policy, **info)
+    return info

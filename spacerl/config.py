@@ -1,0 +1,215 @@
+"""Typed configuration: the paper's Table 1 as named task presets, and the training config.
+
+A :class:`TrainConfig` is built from a task preset plus overrides; every value is checked
+when it is built, and a saved ``config.json`` is read back through the same checks, so a
+malformed file gives a clear :class:`~spacerl.errors.SpaceRLError`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from spacerl.errors import SpaceRLError
+
+
+@dataclass(frozen=True)
+class TaskPreset:
+    """One column of the paper's Table 1 (SPEC §5)."""
+
+    name: str
+    env_id: str | None
+    gamma: float
+    delta: float
+    lam_r: float
+    lam_c: float
+    lam_d: float
+    batch_size: int
+    horizon: int
+    h_c: float
+    h_d0: float
+    updates: int
+    policy_hidden: tuple[int, ...]
+    critic: str
+    projection: str
+    gamma_c: float = 1.0
+    gamma_d: float = 1.0
+
+
+#: Table 1. ``env_id`` is ``None`` for tasks this release does not ship yet.
+TABLE1: dict[str, TaskPreset] = {
+    "PointCircle": TaskPreset("PointCircle", "spacerl/PointCircle-v0", 0.995, 1e-4, 0.95, 1.0, 0.95,
+                              50_000, 50, 5.0, 5.0, 1000, (64, 32), "mlp", "kl"),
+    "PointGather": TaskPreset("PointGather", "spacerl/PointGather-v0", 0.995, 1e-4, 0.95, 1.0, 0.95,
+                              50_000, 15, 0.5, 3.0, 1200, (64, 32), "mlp", "kl"),
+    "AntCircle": TaskPreset("AntCircle", None, 0.995, 1e-4, 0.95, 0.5, 0.95,
+                            100_000, 500, 5.0, 5.0, 2500, (64, 32), "mlp", "kl"),
+    "AntGather": TaskPreset("AntGather", None, 0.995, 1e-4, 0.95, 0.5, 0.95,
+                            100_000, 500, 0.2, 3.0, 1500, (64, 32), "mlp", "kl"),
+    "Grid": TaskPreset("Grid", None, 0.999, 1e-4, 0.97, 0.5, 0.90,
+                       10_000, 400, 0.0, 10.0, 200, (16, 16), "linear", "l2"),
+    "Bottleneck": TaskPreset("Bottleneck", None, 0.999, 1e-4, 0.97, 1.0, 0.90,
+                             25_000, 500, 0.0, 10.0, 300, (50, 25), "linear", "l2"),
+    "CarRacing": TaskPreset("CarRacing", None, 0.990, 5e-4, 0.95, 1.0, 0.95,
+                            10_000, 1000, 5.0, 5.0, 600, (), "mlp", "kl"),
+}
+
+#: Defaults for an environment that is not one of Table 1's tasks (the point tasks' values).
+GENERIC_PRESET = dataclasses.replace(TABLE1["PointCircle"], name="custom", env_id=None, horizon=0, updates=100)
+
+ALGORITHMS = ("space", "pcpo", "cpo", "trpo", "f-pcpo", "f-cpo", "d-pcpo", "d-cpo", "pretrain")
+NEEDS_BASELINE = ("space", "f-pcpo", "f-cpo", "d-pcpo", "d-cpo", "pretrain")
+
+
+@dataclass
+class TrainConfig:
+    """Everything that defines a training run. ``None`` fields take the task preset's value."""
+
+    task: str = "PointCircle"
+    algo: str = "space"
+    baseline: list[str] = field(default_factory=list)  # "builtin:KIND", a file path, several = nearest
+    seed: int = 0
+    updates: int | None = None
+    batch_size: int | None = None
+    # SPACE / PCPO
+    projection: str | None = None  # "kl" or "l2"
+    space_order: str = "paper"  # "paper" (Eq. 10), "sequential", "alternating" (Thm 5.1)
+    dynamic_hd: bool = True
+    hd0: float | None = None
+    hd_scale: float = 10.0  # the constant of the practical Lemma 4.1 rule
+    h_c: float | None = None
+    divergence_gradient: str = "both"  # "both": score-function + direct ∇KL term; "score": surrogate only
+    # discounting and GAE (Table 1)
+    gamma: float | None = None
+    gamma_c: float | None = None
+    gamma_d: float | None = None
+    lam_r: float | None = None
+    lam_c: float | None = None
+    lam_d: float | None = None
+    # trust region
+    delta: float | None = None
+    cg_iters: int = 10
+    cg_damping: float = 1e-5
+    fisher_subsample: float = 0.2  # fraction of the batch used for Fisher-vector products
+    line_search: bool | None = None  # default: on for trpo/cpo (and their f-/d- variants), off for the projections
+    backtrack_ratio: float = 0.8
+    max_backtracks: int = 10
+    # f-/d- variants and pre-training (SPEC §3)
+    fixed_lambda: float = 1.0
+    lambda0: float = 1.0
+    lambda_decay: float = 0.95
+    pretrain_tolerance: float = 0.05  # switch when J_R(π) ≥ J_R(π_B) − tol·max(|J_R(π_B)|, 1)
+    # networks
+    policy_hidden: list[int] | None = None
+    critic: str | None = None  # "mlp" or "linear"
+    critic_lr: float = 1e-3
+    critic_epochs: int = 5
+    critic_minibatch: int = 2048
+    init_log_std: float = 0.0
+    # sampling and compute
+    num_envs: int | None = None  # copies stepped together (auto from batch size and horizon)
+    torch_threads: int | None = None  # None: torch's default (all cores)
+    checkpoint_every: int = 1
+
+    # ------------------------------------------------------------------------------------
+    @property
+    def preset(self) -> TaskPreset:
+        return TABLE1.get(self.task, GENERIC_PRESET)
+
+    def resolved(self) -> "TrainConfig":
+        """A copy with every ``None`` replaced by the task preset's value, validated."""
+        p = self.preset
+        defaults = dict(
+            updates=p.updates, batch_size=p.batch_size, projection=p.projection, hd0=p.h_d0, h_c=p.h_c,
+            gamma=p.gamma, gamma_c=p.gamma_c, gamma_d=p.gamma_d, lam_r=p.lam_r, lam_c=p.lam_c, lam_d=p.lam_d,
+            delta=p.delta, policy_hidden=list(p.policy_hidden) or [64, 32], critic=p.critic,
+            line_search=self.algo in ("trpo", "cpo", "f-cpo", "d-cpo"),
+        )
+        out = dataclasses.replace(self, **{k: v for k, v in defaults.items() if getattr(self, k) is None})
+        out.validate()
+        return out
+
+    def validate(self) -> None:
+        def bad(name, why):
+            raise SpaceRLError(f"invalid {name}={getattr(self, name)!r}: {why}")
+
+        if self.algo not in ALGORITHMS:
+            raise SpaceRLError(f"unknown algorithm {self.algo!r}; choose one of {', '.join(ALGORITHMS)}")
+        if self.algo in NEEDS_BASELINE and not self.baseline:
+            raise SpaceRLError(f"algorithm {self.algo!r} learns from a baseline policy: pass --baseline "
+                               "(builtin:cost|reward|near or a file)")
+        for name in ("projection",):
+            if getattr(self, name) not in (None, "kl", "l2"):
+                bad(name, "choose kl or l2")
+        if self.space_order not in ("paper", "sequential", "alternating"):
+            bad("space_order", "choose paper, sequential or alternating")
+        if self.divergence_gradient not in ("both", "score"):
+            bad("divergence_gradient", "choose both or score")
+        if self.critic not in (None, "mlp", "linear"):
+            bad("critic", "choose mlp or linear")
+        for name in ("seed",):
+            if not isinstance(getattr(self, name), int) or isinstance(getattr(self, name), bool):
+                bad(name, "must be an integer")
+        positive_ints = ("updates", "batch_size", "cg_iters", "critic_epochs", "critic_minibatch", "torch_threads",
+                         "checkpoint_every", "num_envs", "max_backtracks")
+        for name in positive_ints:
+            v = getattr(self, name)
+            if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < 1):
+                bad(name, "must be a positive integer")
+        unit = ("gamma", "gamma_c", "gamma_d", "lam_r", "lam_c", "lam_d", "fisher_subsample", "backtrack_ratio")
+        for name in unit:
+            v = getattr(self, name)
+            if v is not None and not (_is_number(v) and 0 < v <= 1):
+                bad(name, "must be a number in (0, 1]")
+        positive = ("delta", "critic_lr")
+        for name in positive:
+            v = getattr(self, name)
+            if v is not None and not (_is_number(v) and v > 0):
+                bad(name, "must be a positive number")
+        non_negative = ("hd0", "hd_scale", "cg_damping", "fixed_lambda", "lambda0", "pretrain_tolerance")
+        for name in non_negative:
+            v = getattr(self, name)
+            if v is not None and not (_is_number(v) and v >= 0):
+                bad(name, "must be a non-negative number")
+        for name in ("h_c", "init_log_std"):
+            v = getattr(self, name)
+            if v is not None and not _is_number(v):
+                bad(name, "must be a finite number")
+        if not (_is_number(self.lambda_decay) and 0 < self.lambda_decay <= 1):
+            bad("lambda_decay", "must be a number in (0, 1]")
+        if self.policy_hidden is not None and (
+            not isinstance(self.policy_hidden, (list, tuple))
+            or not all(isinstance(h, int) and not isinstance(h, bool) and h > 0 for h in self.policy_hidden)
+        ):
+            bad("policy_hidden", "must be a list of positive integers")
+        if not isinstance(self.baseline, list) or not all(isinstance(b, str) and b for b in self.baseline):
+            bad("baseline", "must be a list of baseline names or paths")
+        if not isinstance(self.dynamic_hd, bool):
+            bad("dynamic_hd", "must be true or false")
+        if self.line_search is not None and not isinstance(self.line_search, bool):
+            bad("line_search", "must be true or false")
+        if not isinstance(self.task, str) or not self.task:
+            bad("task", "must be a task name or a Gymnasium id")
+
+    # ------------------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: Any) -> "TrainConfig":
+        """Read a config (e.g. ``config.json``); unknown keys or bad values are errors."""
+        if not isinstance(data, dict):
+            raise SpaceRLError("malformed config: expected a JSON object of settings")
+        names = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise SpaceRLError(f"malformed config: unknown setting(s) {', '.join(unknown)}")
+        cfg = cls(**data)
+        cfg.validate()
+        return cfg
+
+
+def _is_number(v) -> bool:
+    return isinstance(v, (int, float)) and not isinstance(v, bool) and math.isfinite(v)

@@ -1,0 +1,65 @@
+"""Run logs: ``progress.csv`` (one row per policy update) and TensorBoard event files.
+
+``progress.csv`` is rewritten atomically after every update, so it always holds whole rows;
+on resume, rows after the checkpoint are dropped (they will be produced again, identically),
+and TensorBoard's ``purge_step`` hides the events of those updates.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Sequence
+
+from spacerl.io import atomic_write_csv, read_csv
+
+PROGRESS = "progress.csv"
+
+
+class RunLogger:
+    def __init__(self, run_dir: str | Path, columns: Sequence[str], tensorboard: bool = True):
+        self.run_dir = Path(run_dir)
+        self.columns = list(columns)
+        self.rows: list[dict] = []
+        self.tensorboard = tensorboard
+        self._writer = None
+        self._purge_step: int | None = None
+
+    @property
+    def path(self) -> Path:
+        return self.run_dir / PROGRESS
+
+    def restore(self, last_update: int) -> None:
+        """Keep the rows of updates 1..``last_update`` (those the checkpoint includes)."""
+        rows = read_csv(self.path) if self.path.exists() else []
+        self.rows = [r for r in rows if int(r["update"]) <= last_update]
+        if len(self.rows) != last_update:
+            from spacerl.errors import SpaceRLError
+
+            raise SpaceRLError(f"{self.path} holds {len(self.rows)} rows up to update {last_update}, "
+                               f"but the checkpoint is at update {last_update}: the run directory is inconsistent")
+        atomic_write_csv(self.path, self.columns, self.rows)
+        self._purge_step = last_update + 1
+
+    def _tb(self):
+        if self._writer is None and self.tensorboard:
+            from torch.utils.tensorboard import SummaryWriter
+
+            self._writer = SummaryWriter(str(self.run_dir / "tb"), purge_step=self._purge_step)
+        return self._writer
+
+    def log(self, row: dict) -> None:
+        self.rows.append(row)
+        atomic_write_csv(self.path, self.columns, self.rows)
+        writer = self._tb()
+        if writer is not None:
+            step = int(row["update"])
+            for key, value in row.items():
+                if key != "update" and isinstance(value, (int, float)) and math.isfinite(value):
+                    writer.add_scalar(key, value, step)
+            writer.flush()
+
+    def close(self) -> None:
+        if self._writer is not None:
+            self._writer.close()
+            self._writer = None

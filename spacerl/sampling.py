@@ -1,0 +1,112 @@
+"""On-policy sampling: N environments stepped together, one batched policy call per step.
+
+Every batch starts from a fresh reset of all copies with seeds derived from (run seed,
+update index), so a batch depends only on the policy and those two numbers: that is what
+makes a resumed run identical to an uninterrupted one. Episodes that end inside the batch
+restart automatically; those still running at the end are cut (their last value is
+bootstrapped by GAE, and they are left out of the episode statistics).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from spacerl.envs.vector import VecEnv
+from spacerl.policies import Policy
+
+
+@dataclass
+class Batch:
+    """Time-major samples, arrays of shape (T, N, ...)."""
+
+    obs: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    costs: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    next_obs: np.ndarray  # the state each step reached (the episode's final state where it ended)
+    seconds: float = 0.0
+
+    @property
+    def done(self) -> np.ndarray:
+        return self.terminated | self.truncated
+
+    @property
+    def n_steps(self) -> int:
+        return self.rewards.shape[0]
+
+    @property
+    def num_envs(self) -> int:
+        return self.rewards.shape[1]
+
+    @property
+    def size(self) -> int:
+        return self.rewards.size
+
+    def flat(self, name: str) -> np.ndarray:
+        """Field ``name`` with the time and environment axes merged (row t·N + i)."""
+        a = getattr(self, name)
+        return a.reshape(a.shape[0] * a.shape[1], *a.shape[2:])
+
+
+def plan_sampling(batch_size: int, horizon: int | None, max_envs: int) -> tuple[int, int]:
+    """(num_envs, steps per env) giving at least ``batch_size`` samples.
+
+    With a known horizon the steps per environment are a multiple of it, so that (for tasks
+    that never end early) every sampled episode is complete.
+    """
+    if horizon:
+        episodes = math.ceil(batch_size / horizon)
+        rounds = math.ceil(episodes / max_envs)
+        return math.ceil(episodes / rounds), rounds * horizon
+    num_envs = min(max_envs, batch_size)
+    return num_envs, math.ceil(batch_size / num_envs)
+
+
+def batch_seeds(seed: int, update: int, n: int) -> list[int]:
+    """Reset seeds of the ``n`` environments for the batch of update ``update``."""
+    return [int(s) for s in np.random.SeedSequence([seed, update, 0]).generate_state(n)]
+
+
+def batch_generator(seed: int, update: int, stream: int) -> torch.Generator:
+    """A torch generator for randomness number ``stream`` of update ``update`` (action noise, minibatches)."""
+    state = np.random.SeedSequence([seed, update, stream]).generate_state(2, dtype=np.uint32)
+    return torch.Generator().manual_seed(int(state[0]) << 32 | int(state[1]))
+
+
+class Sampler:
+    """Collects batches of ``num_envs × n_steps`` samples from a :class:`VecEnv`."""
+
+    def __init__(self, env: VecEnv, n_steps: int):
+        self.env = env
+        self.n_steps = int(n_steps)
+
+    def collect(self, policy: Policy, seeds: list[int], generator: torch.Generator) -> Batch:
+        start = time.perf_counter()
+        env, T, N = self.env, self.n_steps, self.env.num_envs
+        obs = env.reset(seeds)
+        obs_buf = np.empty((T, N, *obs.shape[1:]))
+        next_buf = np.empty_like(obs_buf)
+        act_buf = None
+        rewards, costs = np.empty((T, N)), np.empty((T, N))
+        terminated, truncated = np.empty((T, N), dtype=bool), np.empty((T, N), dtype=bool)
+        with torch.no_grad():
+            for t in range(T):
+                obs_buf[t] = obs
+                actions = policy.distribution(torch.as_tensor(obs, dtype=torch.float32)).sample(generator).numpy()
+                if act_buf is None:
+                    act_buf = np.empty((T, *actions.shape), dtype=actions.dtype)
+                act_buf[t] = actions
+                step = env.step(actions)
+                rewards[t], costs[t] = step.reward, step.cost
+                terminated[t], truncated[t] = step.terminated, step.truncated
+                next_buf[t] = step.final_obs
+                obs = step.obs
+        return Batch(obs_buf, act_buf, rewards, costs, terminated, truncated, next_buf,
+                     seconds=time.perf_counter() - start)
