@@ -27,8 +27,13 @@ KIND_SETTINGS = {
 
 
 def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str | Path, seed: int = 0,
-                   eval_episodes: int = 1000, progress: bool = True) -> dict:
-    """Train a baseline of ``kind`` for ``task`` and write it to ``out``; returns its measured info."""
+                   eval_episodes: int = 1000, progress: bool = True, run_dir: str | Path | None = None) -> dict:
+    """Train a baseline of ``kind`` for ``task`` and write it to ``out``; returns its measured info.
+
+    The training run goes to ``run_dir`` when given (kept), else to a temporary directory.
+    """
+    import tempfile
+
     from spacerl.api import train
 
     if kind not in BUILTIN_KINDS:
@@ -36,9 +41,9 @@ def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str
     env_id(task)
     name = task_name(task)
     out = Path(out)
-    run_dir = out.with_name(out.name + ".run")
-    result = train(task, run_dir=run_dir, updates=updates, batch_size=batch_size, seed=seed, progress=progress,
-                   **KIND_SETTINGS[kind])
+    with tempfile.TemporaryDirectory() as tmp:
+        result = train(task, run_dir=run_dir or Path(tmp) / "run", updates=updates, batch_size=batch_size, seed=seed,
+                       progress=progress, **KIND_SETTINGS[kind])
     preset = TABLE1.get(name)
     gamma = preset.gamma if preset else 0.995
     ev = evaluate(result.policy, task, eval_episodes, seed=seed + 1, gamma=gamma).summary()

@@ -105,6 +105,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--seed", type=_int, default=0)
     b.add_argument("--out", required=True, help="policy file to write (.safetensors)")
     b.add_argument("--eval-episodes", type=_positive_int, default=1000)
+    b.add_argument("--run-dir", help="keep the training run here (default: a temporary directory)")
     b.add_argument("--no-progress", action="store_true")
     b = bsub.add_parser("info", help="show what a policy file says about itself")
     b.add_argument("path")
@@ -131,6 +132,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--updates", type=_positive_int, default=5)
     p.add_argument("--baseline", default="builtin:cost")
     p.add_argument("--out", help="append the result as a markdown table row to this file")
+
+    from spacerl.experiments.cli import add_experiment_parser
+
+    add_experiment_parser(sub)
     return parser
 
 
@@ -198,7 +203,8 @@ def cmd_baseline(args) -> int:
     from spacerl.baseline_training import train_baseline
 
     info = train_baseline(args.task, args.kind, args.updates, args.batch_size, args.out, seed=args.seed,
-                          eval_episodes=args.eval_episodes, progress=not args.no_progress)
+                          eval_episodes=args.eval_episodes, progress=not args.no_progress,
+                          run_dir=args.run_dir)
     print(f"wrote {args.out}: {info['kind']} baseline for {info['task']}, J_R {info['J_R']:.4g} ± {info['J_R_std']:.3g}, "
           f"J_C {info['J_C']:.4g} ± {info['J_C_std']:.3g} over {info['eval_episodes']} episodes (h_C = {info['h_c']})")
     return 0
@@ -253,6 +259,10 @@ def main(argv=None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        if args.command == "experiment":
+            from spacerl.experiments.cli import cmd_experiment
+
+            return cmd_experiment(args)
         return COMMANDS[args.command](args)
     except SpaceRLError as exc:
         print(f"error: {exc}", file=sys.stderr)

@@ -9,9 +9,10 @@ from __future__ import annotations
 
 import json
 import math
+import warnings
 from collections import OrderedDict
 from pathlib import Path
-from typing import Iterable, Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -60,13 +61,16 @@ def run_label(config: dict) -> str:
     return " ".join(p for p in parts if p)
 
 
-def group_runs(run_dirs: Iterable[str | Path], label_fn=run_label) -> "OrderedDict[str, list]":
+def group_runs(runs, label_fn=run_label) -> "OrderedDict[str, list]":
+    """Runs grouped by label: ``runs`` is a list of run directories (labelled by ``label_fn`` of
+    their config) or a mapping run directory → label."""
+    labelled = runs.items() if isinstance(runs, Mapping) else ((d, None) for d in runs)
     groups: "OrderedDict[str, list]" = OrderedDict()
-    for d in run_dirs:
+    for d, label in labelled:
         config, rows = read_run(d)
         if not rows:
             continue
-        groups.setdefault(label_fn(config), []).append((config, rows))
+        groups.setdefault(label or label_fn(config), []).append((config, rows))
     if not groups:
         raise SpaceRLError("none of the given run directories has any progress rows yet")
     return groups
@@ -78,7 +82,11 @@ def mean_std(runs: Sequence[list[dict]], column: str) -> tuple[np.ndarray, np.nd
     values = np.array([[float(row[column]) if isinstance(row[column], float) else math.nan for row in r[:n]]
                        for r in runs])
     x = np.array([r["update"] for r in runs[0][:n]])
-    return x, np.nanmean(values, axis=0), np.nanstd(values, axis=0)
+    if np.isnan(values).all():
+        return x, np.full(n, np.nan), np.full(n, np.nan)
+    with warnings.catch_warnings():  # columns with NaN at some updates only
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return x, np.nanmean(values, axis=0), np.nanstd(values, axis=0)
 
 
 def _shade(ax, x, mean, std, label, color):
@@ -87,9 +95,9 @@ def _shade(ax, x, mean, std, label, color):
         ax.fill_between(x, mean - std, mean + std, color=color, alpha=0.2, lw=0)
 
 
-def plot_learning_curves(run_dirs: Sequence[str | Path], out: str | Path, title: str | None = None,
+def plot_learning_curves(run_dirs: Sequence[str | Path] | Mapping, out: str | Path, title: str | None = None,
                          label_fn=run_label) -> Path:
-    """The three-panel figure; returns the written path."""
+    """The three-panel figure; returns the written path. See :func:`group_runs` for ``run_dirs``."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -124,7 +132,7 @@ def plot_learning_curves(run_dirs: Sequence[str | Path], out: str | Path, title:
     return _save(fig, out)
 
 
-def plot_reward_vs_cumulative_cost(run_dirs: Sequence[str | Path], out: str | Path, title: str | None = None,
+def plot_reward_vs_cumulative_cost(run_dirs: Sequence[str | Path] | Mapping, out: str | Path, title: str | None = None,
                                    label_fn=run_label) -> Path:
     """Fig. 10: discounted reward against the cumulative undiscounted constraint cost."""
     import matplotlib

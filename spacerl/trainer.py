@@ -284,7 +284,7 @@ class Trainer:
         h_d = st["h_d"]
         lam = st.get("lambda", float("nan")) if cfg.algo.startswith(("f-", "d-")) else float("nan")
         phase = st.get("phase", "")
-        if cfg.dynamic_hd:
+        if cfg.algo == "space" and cfg.dynamic_hd:  # only SPACE has a divergence threshold
             st["h_d"] = next_h_d(h_d, ep.cost, st["j_c_prev"], ep.return_discounted, st["j_r_prev"], cfg.h_c,
                                  cfg.hd_scale)
         if cfg.algo == "pretrain" and phase == "imitate":
@@ -298,7 +298,8 @@ class Trainer:
         return {
             "update": k + 1, "env_steps": st["env_steps"], "episodes": ep.episodes,
             "return_discounted": ep.return_discounted, "return": ep.ret, "cost": ep.cost,
-            "divergence": ep.divergence if self.baselines else float("nan"), "h_d": h_d,
+            "divergence": ep.divergence if self.baselines else float("nan"),
+            "h_d": h_d if cfg.algo == "space" else float("nan"),
             "cumulative_cost": st["cumulative_cost"], "kl": kl, "entropy": entropy, "nu_a": nu_a, "nu_c": nu_c,
             "step_case": case, "backtracks": backtracks, "baseline": base_index, "lambda": lam, "phase": phase,
             "critic_loss": critic_loss,

@@ -1,0 +1,73 @@
+"""``spacerl experiment NAME ...``: expand a figure's grid, run it (locally or on Ray), report."""
+
+from __future__ import annotations
+
+import shlex
+import sys
+from pathlib import Path
+
+from spacerl.errors import SpaceRLError
+from spacerl.experiments.grids import BUDGETS, EXPERIMENTS, expand
+
+
+def add_experiment_parser(sub) -> None:
+    from spacerl.cli import _positive_int
+
+    p = sub.add_parser("experiment", help="regenerate a figure or table of the paper (runs × tasks × seeds)")
+    p.add_argument("name", choices=(*EXPERIMENTS, "all"), help="the figure or table ('all': every one)")
+    p.add_argument("--tasks", default="PointCircle,PointGather", help="comma-separated task names")
+    p.add_argument("--seeds", type=_positive_int, default=5, help="seeds 0..N-1 per method and task")
+    p.add_argument("--out", required=True, help="output directory (shared run directories live in OUT/runs)")
+    p.add_argument("--budget", choices=tuple(BUDGETS), default="quick",
+                   help="quick (100 updates of 10,000 samples) or paper (Table 1)")
+    p.add_argument("--updates", type=_positive_int, help="override the budget's number of updates")
+    p.add_argument("--batch-size", type=_positive_int, help="override the budget's samples per update")
+    p.add_argument("--executor", choices=("local", "ray"), default="local")
+    p.add_argument("--ray-address", help="an existing Ray cluster (default: start a local Ray)")
+    p.add_argument("--workers", type=_positive_int, help="parallel runs (default: one per core)")
+    p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
+
+
+def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, budget: str = "quick",
+                   updates: int | None = None, batch_size: int | None = None, executor: str = "local",
+                   ray_address: str | None = None, workers: int | None = None, command: str = "") -> dict:
+    """Run experiment ``name`` (or ``"all"``) and write its outputs; returns {name: written paths}."""
+    from spacerl.experiments.report import write_outputs
+    from spacerl.experiments.runner import run_local, run_ray
+
+    if executor not in ("local", "ray"):
+        raise SpaceRLError(f"unknown executor {executor!r}; choose local or ray")
+    if ray_address and executor != "ray":
+        raise SpaceRLError("--ray-address needs --executor ray")
+    out = Path(out)
+    names = EXPERIMENTS if name == "all" else (name,)
+    grids = {n: expand(n, tasks, seeds, budget, updates, batch_size) for n in names}
+    unique = list({s.run_id: s for specs in grids.values() for s in specs}.values())
+    out.mkdir(parents=True, exist_ok=True)
+    desc = f"{name}: runs"
+    if executor == "ray":
+        run_ray(unique, out, address=ray_address, workers=workers, desc=desc)
+    else:
+        run_local(unique, out, workers=workers, desc=desc)
+    return {n: write_outputs(n, specs, out, command) for n, specs in grids.items()}
+
+
+def cmd_experiment(args) -> int:
+    tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    if not tasks:
+        raise SpaceRLError("--tasks is empty")
+    if args.dry_run:
+        names = EXPERIMENTS if args.name == "all" else (args.name,)
+        specs = {s.run_id: s for n in names for s in expand(n, tasks, args.seeds, args.budget, args.updates,
+                                                           args.batch_size)}
+        for s in specs.values():
+            print(f"{s.run_id}: {s.label}, {s.updates} updates of {s.settings['batch_size']:,} samples")
+        print(f"{len(specs)} runs")
+        return 0
+    command = "spacerl " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["experiment"] else ""
+    written = run_experiment(args.name, tasks, args.seeds, args.out, args.budget, args.updates, args.batch_size,
+                             args.executor, args.ray_address, args.workers, command=command)
+    for n, paths in written.items():
+        for p in paths:
+            print(f"wrote {p}")
+    return 0

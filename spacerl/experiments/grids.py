@@ -1,0 +1,143 @@
+"""The experiment grids of the paper's supplement §E.2 (SPEC §6), as lists of runs.
+
+Each figure is a set of *methods* (an algorithm with its settings and baseline) crossed with
+tasks and seeds. A run is identified by its full settings, so figures that share a method
+(SPACE guided by π_B^cost appears in Fig. 10–15) share its runs when they use the same output
+directory.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import dataclass, field
+
+from spacerl.config import TABLE1
+from spacerl.errors import SpaceRLError
+
+EXPERIMENTS = ("fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "table2")
+
+#: Budgets: "paper" is Table 1's (updates and batch size per task); "quick" is small enough
+#: for a 2-core machine, large enough that learning is visible.
+BUDGETS = {
+    "paper": None,
+    "quick": dict(updates=100, batch_size=10_000),
+}
+TABLE2_UPDATES = 5  # Table 2 times a few updates at the paper's batch size
+
+
+@dataclass(frozen=True)
+class Method:
+    """One curve of a figure: an algorithm, its baseline and the settings that differ."""
+
+    label: str
+    algo: str
+    baseline: str | None = None
+    settings: dict = field(default_factory=dict)
+
+    def key(self) -> tuple:
+        return (self.algo, self.baseline, tuple(sorted(self.settings.items())))
+
+
+SPACE_COST = Method("SPACE (π_B^cost)", "space", "builtin:cost")
+
+
+def _methods(name: str, task: str) -> list[Method]:
+    if name in ("fig10", "table2"):
+        base = "builtin:cost"
+        return [
+            SPACE_COST,
+            Method("PCPO", "pcpo"),
+            Method("CPO", "cpo"),
+            Method("f-PCPO", "f-pcpo", base),
+            Method("f-CPO", "f-cpo", base),
+            Method("d-PCPO", "d-pcpo", base),
+            Method("d-CPO", "d-cpo", base),
+        ]
+    if name == "fig11":
+        return [SPACE_COST, Method("SPACE (π_B^reward)", "space", "builtin:reward"),
+                Method("SPACE (π_B^near)", "space", "builtin:near")]
+    if name == "fig12":
+        return [Method("SPACE, dynamic h_D", "space", "builtin:cost"),
+                Method("SPACE, fixed h_D", "space", "builtin:cost", {"dynamic_hd": False})]
+    if name == "fig13":
+        return [SPACE_COST, Method("d-CPO", "d-cpo", "builtin:cost"), Method("d-PCPO", "d-pcpo", "builtin:cost"),
+                Method("pre-training", "pretrain", "builtin:cost")]
+    if name == "fig14":
+        return [Method("SPACE, KL projection", "space", "builtin:cost", {"projection": "kl"}),
+                Method("SPACE, 2-norm projection", "space", "builtin:cost", {"projection": "l2"})]
+    if name == "fig15":
+        return [Method(f"SPACE, h_D^0 = {h:g}", "space", "builtin:cost", {"hd0": float(h)}) for h in (1, 5, 25)]
+    raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS)}")
+
+
+@dataclass(frozen=True)
+class RunSpec:
+    """Everything that defines one run of a grid."""
+
+    experiment: str
+    label: str
+    task: str
+    algo: str
+    baseline: str | None
+    seed: int
+    updates: int
+    settings: dict
+
+    def train_settings(self) -> dict:
+        """Keyword arguments of :func:`spacerl.train` (besides env, run_dir, progress)."""
+        return dict(algo=self.algo, baseline=self.baseline, updates=self.updates, seed=self.seed, **self.settings)
+
+    @property
+    def run_id(self) -> str:
+        """A readable, unique directory name: what differs, plus a hash of the full definition.
+
+        The hash covers the resolved configuration (so a default and an explicit Table 1 value
+        name the same run) except the number of updates, which a later call may extend, and
+        the compute settings (threads, checkpoint interval).
+        """
+        from spacerl.config import TrainConfig
+
+        common = dict(task=self.task, algo=self.algo, baseline=[self.baseline] if self.baseline else [],
+                      seed=self.seed)
+        defining = TrainConfig(**common, **self.settings).resolved().to_dict()
+        defaults = TrainConfig(**common).resolved().to_dict()
+        for compute_only in ("updates", "torch_threads", "checkpoint_every"):
+            defining.pop(compute_only)
+        digest = hashlib.sha1(json.dumps(defining, sort_keys=True).encode()).hexdigest()[:8]
+        parts = [self.task, self.algo]
+        if self.baseline:
+            parts.append(self.baseline.split(":")[-1])
+        parts += [f"{k}{v}" for k, v in sorted(defining.items()) if v != defaults[k] and k != "batch_size"]
+        parts.append(f"s{self.seed}")
+        return "-".join(str(p).replace("/", "_") for p in parts) + f"-{digest}"
+
+
+def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updates: int | None = None,
+           batch_size: int | None = None) -> list[RunSpec]:
+    """The runs of experiment ``name``: methods × tasks × seeds (0 … seeds−1)."""
+    if name not in EXPERIMENTS:
+        raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS)}")
+    if budget not in BUDGETS:
+        raise SpaceRLError(f"unknown budget {budget!r}; choose quick or paper")
+    if seeds < 1:
+        raise SpaceRLError("--seeds must be at least 1")
+    specs = []
+    for task in tasks:
+        if task not in TABLE1 or TABLE1[task].env_id is None:
+            available = [t for t, p in TABLE1.items() if p.env_id]
+            raise SpaceRLError(f"unknown or unavailable task {task!r}; choose from {', '.join(available)}")
+        preset = TABLE1[task]
+        if name == "table2":
+            n_updates, batch = TABLE2_UPDATES, preset.batch_size
+        elif budget == "paper":
+            n_updates, batch = preset.updates, preset.batch_size
+        else:
+            n_updates, batch = BUDGETS[budget]["updates"], BUDGETS[budget]["batch_size"]
+        n_updates = updates or n_updates
+        batch = batch_size or batch
+        for method in _methods(name, task):
+            settings = dict(method.settings, batch_size=batch)
+            for seed in range(seeds):
+                specs.append(RunSpec(name, method.label, task, method.algo, method.baseline, seed, n_updates, settings))
+    return specs

@@ -1,0 +1,114 @@
+"""What an experiment writes: summary.csv, the figure per task (paper layout), Table 2 as markdown."""
+
+from __future__ import annotations
+
+import math
+import statistics
+from collections import OrderedDict
+from pathlib import Path
+from typing import Sequence
+
+from spacerl.config import TABLE1
+from spacerl.experiments.grids import RunSpec
+from spacerl.experiments.runner import RUNS
+from spacerl.io import atomic_write_csv, atomic_write_text
+from spacerl.plotting import plot_learning_curves, plot_reward_vs_cumulative_cost, read_run
+
+SUMMARY_COLUMNS = [
+    "experiment", "method", "task", "algo", "baseline", "seed", "run_id", "updates", "samples_per_update",
+    "final_return_discounted",
+    "best_return_discounted", "final_return", "final_cost", "final_divergence", "cumulative_cost", "h_c",
+    "constraint_met", "seconds_per_update", "sample_seconds", "train_seconds",
+]
+FINAL_WINDOW = 5  # "final" values are means over the last updates, to tame batch-to-batch noise
+
+#: The paper's Table 2 (seconds per update; machines of 2014–2016): task → algorithm → seconds.
+PAPER_TABLE2 = {
+    "PointGather": {"pcpo": 22.14, "space": 25.2, "f-pcpo": 31.9, "f-cpo": 25.5, "d-pcpo": 32.8, "d-cpo": 32.6},
+    "PointCircle": {"pcpo": 35.1, "space": 51.2, "f-pcpo": 48.4, "f-cpo": 49.4, "d-pcpo": 55.5, "d-cpo": 55.9},
+}
+
+
+def _mean_last(rows, column, n=FINAL_WINDOW) -> float:
+    vals = [float(r[column]) for r in rows[-n:] if isinstance(r[column], float) and math.isfinite(r[column])]
+    return statistics.mean(vals) if vals else math.nan
+
+
+def summarise(specs: Sequence[RunSpec], out_dir: Path) -> list[dict]:
+    """One row per run that has progress rows."""
+    rows = []
+    for s in specs:
+        run_dir = out_dir / RUNS / s.run_id
+        if not (run_dir / "progress.csv").is_file():
+            continue
+        config, progress = read_run(run_dir)
+        progress = progress[: s.updates]
+        if not progress:
+            continue
+        h_c = float(config.get("h_c", TABLE1[s.task].h_c))
+        final_cost = _mean_last(progress, "cost")
+        rows.append(dict(
+            experiment=s.experiment, method=s.label, task=s.task, algo=s.algo, baseline=s.baseline or "",
+            seed=s.seed, run_id=s.run_id, updates=len(progress),
+            samples_per_update=int(float(progress[-1]["env_steps"]) // len(progress)),
+            final_return_discounted=_mean_last(progress, "return_discounted"),
+            best_return_discounted=max(float(r["return_discounted"]) for r in progress),
+            final_return=_mean_last(progress, "return"), final_cost=final_cost,
+            final_divergence=_mean_last(progress, "divergence"),
+            cumulative_cost=float(progress[-1]["cumulative_cost"]), h_c=h_c,
+            constraint_met=bool(final_cost <= h_c),
+            seconds_per_update=statistics.mean(float(r["update_seconds"]) for r in progress),
+            sample_seconds=statistics.mean(float(r["sample_seconds"]) for r in progress),
+            train_seconds=statistics.mean(float(r["train_seconds"]) for r in progress),
+        ))
+    return rows
+
+
+def write_outputs(name: str, specs: Sequence[RunSpec], out_dir: Path, command: str) -> list[Path]:
+    """summary.csv, figures (one per task) or table2.md, and the command, under ``out_dir/name``."""
+    fig_dir = out_dir / name
+    fig_dir.mkdir(parents=True, exist_ok=True)
+    rows = summarise(specs, out_dir)
+    atomic_write_csv(fig_dir / "summary.csv", SUMMARY_COLUMNS, rows)
+    atomic_write_text(fig_dir / "command.txt", command + "\n")
+    written = [fig_dir / "summary.csv"]
+    if name == "table2":
+        path = fig_dir / "table2.md"
+        atomic_write_text(path, table2_markdown(rows))
+        return written + [path]
+    for task in OrderedDict.fromkeys(s.task for s in specs):
+        runs = {out_dir / RUNS / s.run_id: s.label for s in specs
+                if s.task == task and (out_dir / RUNS / s.run_id / "progress.csv").is_file()}
+        if not runs:
+            continue
+        path = fig_dir / f"{name}_{task}.png"
+        title = f"{name}: {task}"
+        if name == "fig10":
+            plot_reward_vs_cumulative_cost(runs, path, title=title)
+            curves = fig_dir / f"{name}_{task}_curves.png"
+            plot_learning_curves(runs, curves, title=title)
+            written.append(curves)
+        else:
+            plot_learning_curves(runs, path, title=title)
+        written.append(path)
+    return written
+
+
+def table2_markdown(rows: list[dict]) -> str:
+    """Seconds per update by task and algorithm (mean ± std over runs), next to the paper's."""
+    by = OrderedDict()
+    for r in rows:
+        by.setdefault((r["task"], r["algo"]), []).append(r)
+    lines = [
+        "| task | algorithm | samples/update | sampling s | update s | total s/update (mean ± std) | runs | paper s/update |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for (task, algo), rs in by.items():
+        tot = [r["seconds_per_update"] for r in rs]
+        paper = PAPER_TABLE2.get(task, {}).get(algo)
+        batch = rs[0]["samples_per_update"]
+        lines.append(
+            f"| {task} | {algo} | {batch:,} | {statistics.mean(r['sample_seconds'] for r in rs):.2f} | "
+            f"{statistics.mean(r['train_seconds'] for r in rs):.2f} | {statistics.mean(tot):.2f} ± "
+            f"{statistics.pstdev(tot):.2f} | {len(rs)} | {paper if paper is not None else '–'} |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,102 @@
+"""Experiment grids: expansion, both executors on a tiny grid, skipping finished runs, outputs."""
+
+import csv
+
+import pytest
+
+from spacerl.cli import main
+from spacerl.experiments.grids import EXPERIMENTS, expand
+from spacerl.experiments.report import SUMMARY_COLUMNS
+
+TINY = ["--updates", "2", "--batch-size", "500", "--seeds", "2"]
+
+
+def test_grids_have_the_papers_methods():
+    methods = {n: sorted({s.label for s in expand(n, ["PointCircle"], 1)}) for n in EXPERIMENTS}
+    assert len(methods["fig10"]) == 7 and "SPACE (π_B^cost)" in methods["fig10"]
+    assert {"d-CPO", "d-PCPO", "pre-training"} <= set(methods["fig13"])
+    assert len(methods["fig11"]) == 3 and len(methods["fig15"]) == 3
+    specs = expand("fig15", ["PointCircle", "PointGather"], 5)
+    assert len(specs) == 3 * 2 * 5 and {s.seed for s in specs} == set(range(5))
+    assert {s.settings["hd0"] for s in specs} == {1.0, 5.0, 25.0}
+
+
+def test_budgets():
+    quick = expand("fig12", ["PointGather"], 1, "quick")
+    paper = expand("fig12", ["PointGather"], 1, "paper")
+    assert {s.updates for s in paper} == {1200} and {s.settings["batch_size"] for s in paper} == {50_000}
+    assert all(q.updates < p.updates for q, p in zip(quick, paper))
+    over = expand("fig12", ["PointGather"], 1, "paper", updates=7, batch_size=300)
+    assert {s.updates for s in over} == {7} and {s.settings["batch_size"] for s in over} == {300}
+    t2 = expand("table2", ["PointCircle"], 1)
+    assert {s.settings["batch_size"] for s in t2} == {50_000}
+
+
+def test_figures_share_identical_runs():
+    ids = lambda n: {s.run_id for s in expand(n, ["PointCircle"], 1)}  # noqa: E731
+    # SPACE guided by the cost baseline with Table 1's settings is one run, whatever the figure
+    assert ids("fig10") & ids("fig11") & ids("fig12") & ids("fig14") & ids("fig15")
+    # ... and the explicit KL projection of Fig. 14 is Table 1's default for the point tasks
+    assert len(ids("fig14")) == 2
+
+
+def test_unknown_names_are_clear_errors(capsys, tmp_path):
+    for args in (["fig99"], ["fig10", "--tasks", "AntCircle"], ["fig10", "--tasks", "Nope"]):
+        try:
+            rc = main(["experiment", *args, "--out", str(tmp_path)])
+        except SystemExit as exc:
+            rc = exc.code
+        err = capsys.readouterr().err
+        assert rc == 2 and err.startswith("error:") and "Traceback" not in err
+
+
+def read_summary(path):
+    with open(path, newline="") as f:
+        return list(csv.DictReader(f))
+
+
+def test_local_executor_tiny_grid_and_rerun_skips(tmp_path, capsys):
+    out = tmp_path / "exp"
+    assert main(["experiment", "fig13", "--tasks", "PointCircle", *TINY, "--out", str(out), "--workers", "2"]) == 0
+    rows = read_summary(out / "fig13" / "summary.csv")
+    assert list(rows[0]) == SUMMARY_COLUMNS
+    assert len(rows) == 4 * 2 and {r["method"] for r in rows} == {"SPACE (π_B^cost)", "d-CPO", "d-PCPO", "pre-training"}
+    assert all(r["updates"] == "2" for r in rows)
+    assert (out / "fig13" / "fig13_PointCircle.png").stat().st_size > 0
+    assert (out / "fig13" / "command.txt").is_file()
+    stamps = {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/progress.csv")}
+    assert len(stamps) == 8
+    # a finished command re-run skips every run
+    assert main(["experiment", "fig13", "--tasks", "PointCircle", *TINY, "--out", str(out)]) == 0
+    assert {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/progress.csv")} == stamps
+    # more updates: the same runs are resumed, not restarted
+    assert main(["experiment", "fig13", "--tasks", "PointCircle", "--updates", "3", "--batch-size", "500",
+                 "--seeds", "2", "--out", str(out)]) == 0
+    rows3 = read_summary(out / "fig13" / "summary.csv")
+    assert all(r["updates"] == "3" for r in rows3)
+    assert len(list((out / "runs").iterdir())) == 8
+
+
+def test_table2_and_fig10_outputs(tmp_path):
+    out = tmp_path / "t2"
+    assert main(["experiment", "table2", "--tasks", "PointGather", "--updates", "1", "--batch-size", "300",
+                 "--seeds", "1", "--out", str(out)]) == 0
+    md = (out / "table2" / "table2.md").read_text()
+    assert "| PointGather | space |" in md and "25.2" in md  # next to the paper's seconds
+    assert main(["experiment", "fig10", "--tasks", "PointGather", "--updates", "1", "--batch-size", "300",
+                 "--seeds", "1", "--out", str(out)]) == 0
+    assert (out / "fig10" / "fig10_PointGather.png").stat().st_size > 0
+
+
+def test_ray_executor_tiny_grid(tmp_path):
+    pytest.importorskip("ray")
+    out = tmp_path / "ray"
+    assert main(["experiment", "fig14", "--tasks", "PointGather", "--updates", "2", "--batch-size", "300",
+                 "--seeds", "1", "--out", str(out), "--executor", "ray", "--workers", "2"]) == 0
+    rows = read_summary(out / "fig14" / "summary.csv")
+    assert len(rows) == 2 and {r["method"] for r in rows} == {"SPACE, KL projection", "SPACE, 2-norm projection"}
+    # the local executor sees the Ray-made runs as finished
+    stamps = {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/progress.csv")}
+    assert main(["experiment", "fig14", "--tasks", "PointGather", "--updates", "2", "--batch-size", "300",
+                 "--seeds", "1", "--out", str(out)]) == 0
+    assert {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/progress.csv")} == stamps
