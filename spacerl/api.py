@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 import time
 from pathlib import Path
-from typing import Any, Callable, NamedTuple, Sequence
+from typing import Any, Callable, Sequence
 
 import gymnasium as gym
 
@@ -21,10 +21,21 @@ from spacerl.trainer import POLICY_FILE, Trainer
 CONFIG = "config.json"
 
 
-class TrainResult(NamedTuple):
-    policy: Policy
-    run_dir: Path
-    rows: list
+class TrainResult(tuple):
+    """``(policy, run_dir)``, unpackable as a pair; ``rows`` holds the progress rows of this call."""
+
+    def __new__(cls, policy: Policy, run_dir: Path, rows: list):
+        self = super().__new__(cls, (policy, run_dir))
+        self.rows = rows
+        return self
+
+    @property
+    def policy(self) -> Policy:
+        return self[0]
+
+    @property
+    def run_dir(self) -> Path:
+        return self[1]
 
 
 def _baseline_names(baseline) -> tuple[list[str], list]:
@@ -67,7 +78,8 @@ def train(
     on_update: Callable[[dict], None] | None = None,
     **settings: Any,
 ) -> TrainResult:
-    """Train ``algo`` on ``env`` guided by ``baseline``; returns (policy, run_dir, rows).
+    """Train ``algo`` on ``env`` guided by ``baseline``; returns ``(policy, run_dir)`` (a
+    :class:`TrainResult`, whose ``rows`` are the progress rows of this call).
 
     ``env`` is a task name of Table 1 (``"PointCircle"``), a Gymnasium id, or a factory that
     returns a Gymnasium environment reporting ``info["cost"]`` (or the 6-tuple step).

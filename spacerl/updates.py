@@ -329,8 +329,8 @@ def cpo_step(g, F, delta, c, d, *, eps=DEFAULT_EPS, cg_iters=None, cg_tol=1e-12,
 
     With q = gᵀF⁻¹g, r = gᵀF⁻¹c, s = cᵀF⁻¹c, A = q − r²/s, B = 2δ − d²/s:
 
-    * ``"infeasible"`` (d > 0 and B ≤ 0, no point (B = 0: one point) of the trust region satisfies the
-      constraint): the recovery step x = −sqrt(2δ / s) F⁻¹c;
+    * ``"infeasible"`` (d > 0 and B ≤ 0: no point of the trust region satisfies the constraint,
+      or only one when B = 0): the recovery step x = −sqrt(2δ / s) F⁻¹c;
     * ``"inactive"`` (d < 0 and B ≤ 0, the whole trust region satisfies it): the TRPO step;
     * otherwise the dual max over λ ≥ 0 of the concave
       D(λ) = −A/(2λ) − λB/2 + rd/s where ν = (λd + r)/s > 0, and −q/(2λ) − λδ where ν = 0,

@@ -46,8 +46,10 @@ def baseline_file(tmp_path_factory):
 @pytest.mark.parametrize("algo", ALGORITHMS)
 def test_every_algorithm_runs(algo, baseline_file, tmp_path):
     needs = algo not in ("pcpo", "cpo", "trpo")
-    policy, run_dir, rows = spacerl.train("PointCircle", algo=algo, baseline=baseline_file if needs else None,
-                                          run_dir=tmp_path / algo, updates=2, **SMALL)
+    result = spacerl.train("PointCircle", algo=algo, baseline=baseline_file if needs else None,
+                           run_dir=tmp_path / algo, updates=2, **SMALL)
+    policy, run_dir = result  # the API returns the trained policy and the run directory
+    rows = result.rows
     assert len(rows) == 2
     disk = read_rows(run_dir)
     assert list(disk[0]) == COLUMNS and all(c in COLUMNS for c in REQUIRED)
@@ -64,7 +66,7 @@ def test_every_algorithm_runs(algo, baseline_file, tmp_path):
 
 
 def test_cumulative_cost_and_env_steps_accumulate(tmp_path):
-    _, run_dir, rows = spacerl.train("PointGather", algo="pcpo", run_dir=tmp_path / "r", updates=3, **SMALL)
+    rows = spacerl.train("PointGather", algo="pcpo", run_dir=tmp_path / "r", updates=3, **SMALL).rows
     steps = [r["env_steps"] for r in rows]
     assert steps == sorted(steps) and steps[0] > 0 and steps[-1] == 3 * steps[0]
     cum = [r["cumulative_cost"] for r in rows]
@@ -145,8 +147,8 @@ def test_any_gymnasium_env_reporting_a_cost(wrapper, tmp_path):
         return wrapper(gym.make("Pendulum-v1", max_episode_steps=50))
 
     heuristic = HeuristicBaseline(lambda obs: -2.0 * obs[:, 2:3], act_dim=1)  # damp the angular velocity
-    policy, run_dir, rows = spacerl.train(factory, algo="space", baseline=heuristic, run_dir=tmp_path / "p",
-                                          updates=2, batch_size=400, progress=False, h_c=10.0, hd0=5.0)
+    rows = spacerl.train(factory, algo="space", baseline=heuristic, run_dir=tmp_path / "p",
+                         updates=2, batch_size=400, progress=False, h_c=10.0, hd0=5.0).rows
     assert len(rows) == 2
     assert all(0 <= r["cost"] <= 50 for r in rows) and any(r["cost"] > 0 for r in rows)
     assert math.isfinite(rows[-1]["divergence"])
@@ -160,6 +162,6 @@ def test_env_without_cost_is_a_clear_error(tmp_path):
 
 def test_multiple_baselines_use_the_nearest(tmp_path, baseline_file):
     far = HeuristicBaseline(lambda obs: np.full((len(obs), 2), 0.9), act_dim=2, log_std=-3.0, name="far")
-    _, _, rows = spacerl.train("PointCircle", algo="space", baseline=[far, baseline_file], run_dir=tmp_path / "m",
-                               updates=2, **SMALL)
+    rows = spacerl.train("PointCircle", algo="space", baseline=[far, baseline_file], run_dir=tmp_path / "m",
+                         updates=2, **SMALL).rows
     assert [r["baseline"] for r in rows] == [1, 1]  # the trained policy is nearer than the far heuristic
