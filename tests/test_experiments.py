@@ -28,6 +28,9 @@ def test_budgets():
     assert all(q.updates < p.updates for q, p in zip(quick, paper))
     over = expand("fig12", ["PointGather"], 1, "paper", updates=7, batch_size=300)
     assert {s.updates for s in over} == {7} and {s.settings["batch_size"] for s in over} == {300}
+    shifted = expand("fig12", ["PointGather"], 3, first_seed=5)
+    assert {s.seed for s in shifted} == {5, 6, 7}
+    assert not {s.run_id for s in shifted} & {s.run_id for s in expand("fig12", ["PointGather"], 5)}
     t2 = expand("table2", ["PointCircle"], 1)
     assert {s.settings["batch_size"] for s in t2} == {50_000}
 

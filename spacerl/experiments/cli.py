@@ -16,7 +16,8 @@ def add_experiment_parser(sub) -> None:
     p = sub.add_parser("experiment", help="regenerate a figure or table of the paper (runs × tasks × seeds)")
     p.add_argument("name", choices=(*EXPERIMENTS, "all"), help="the figure or table ('all': every one)")
     p.add_argument("--tasks", default="PointCircle,PointGather", help="comma-separated task names")
-    p.add_argument("--seeds", type=_positive_int, default=5, help="seeds 0..N-1 per method and task")
+    p.add_argument("--seeds", type=_positive_int, default=5, help="number of seeds per method and task")
+    p.add_argument("--first-seed", type=int, default=0, help="seeds are FIRST..FIRST+N-1 (default 0)")
     p.add_argument("--out", required=True, help="output directory (shared run directories live in OUT/runs)")
     p.add_argument("--budget", choices=tuple(BUDGETS), default="quick",
                    help="quick (100 updates of 10,000 samples) or paper (Table 1)")
@@ -30,7 +31,8 @@ def add_experiment_parser(sub) -> None:
 
 def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, budget: str = "quick",
                    updates: int | None = None, batch_size: int | None = None, executor: str = "local",
-                   ray_address: str | None = None, workers: int | None = None, command: str = "") -> dict:
+                   ray_address: str | None = None, workers: int | None = None, command: str = "",
+                   first_seed: int = 0) -> dict:
     """Run experiment ``name`` (or ``"all"``) and write its outputs; returns {name: written paths}."""
     from spacerl.experiments.report import write_outputs
     from spacerl.experiments.runner import run_local, run_ray
@@ -41,7 +43,7 @@ def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, bud
         raise SpaceRLError("--ray-address needs --executor ray")
     out = Path(out)
     names = EXPERIMENTS if name == "all" else (name,)
-    grids = {n: expand(n, tasks, seeds, budget, updates, batch_size) for n in names}
+    grids = {n: expand(n, tasks, seeds, budget, updates, batch_size, first_seed) for n in names}
     unique = list({s.run_id: s for specs in grids.values() for s in specs}.values())
     out.mkdir(parents=True, exist_ok=True)
     desc = f"{name}: runs"
@@ -59,14 +61,15 @@ def cmd_experiment(args) -> int:
     if args.dry_run:
         names = EXPERIMENTS if args.name == "all" else (args.name,)
         specs = {s.run_id: s for n in names for s in expand(n, tasks, args.seeds, args.budget, args.updates,
-                                                           args.batch_size)}
+                                                           args.batch_size, args.first_seed)}
         for s in specs.values():
             print(f"{s.run_id}: {s.label}, {s.updates} updates of {s.settings['batch_size']:,} samples")
         print(f"{len(specs)} runs")
         return 0
     command = "spacerl " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["experiment"] else ""
     written = run_experiment(args.name, tasks, args.seeds, args.out, args.budget, args.updates, args.batch_size,
-                             args.executor, args.ray_address, args.workers, command=command)
+                             args.executor, args.ray_address, args.workers, command=command,
+                             first_seed=args.first_seed)
     for n, paths in written.items():
         for p in paths:
             print(f"wrote {p}")

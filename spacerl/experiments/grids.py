@@ -114,14 +114,16 @@ class RunSpec:
 
 
 def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updates: int | None = None,
-           batch_size: int | None = None) -> list[RunSpec]:
-    """The runs of experiment ``name``: methods × tasks × seeds (0 … seeds−1)."""
+           batch_size: int | None = None, first_seed: int = 0) -> list[RunSpec]:
+    """The runs of experiment ``name``: methods × tasks × seeds (first_seed … first_seed + seeds − 1)."""
     if name not in EXPERIMENTS:
         raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS)}")
     if budget not in BUDGETS:
         raise SpaceRLError(f"unknown budget {budget!r}; choose quick or paper")
     if seeds < 1:
         raise SpaceRLError("--seeds must be at least 1")
+    if first_seed < 0:
+        raise SpaceRLError("--first-seed must be non-negative")
     specs = []
     for task in tasks:
         if task not in TABLE1 or TABLE1[task].env_id is None:
@@ -138,6 +140,6 @@ def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updat
         batch = batch_size or batch
         for method in _methods(name, task):
             settings = dict(method.settings, batch_size=batch)
-            for seed in range(seeds):
+            for seed in range(first_seed, first_seed + seeds):
                 specs.append(RunSpec(name, method.label, task, method.algo, method.baseline, seed, n_updates, settings))
     return specs
