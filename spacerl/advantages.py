@@ -11,6 +11,19 @@ from __future__ import annotations
 import numpy as np
 
 
+def terminal_flags(terminated, truncated, gamma: float) -> np.ndarray:
+    """Steps after which a stream bootstraps nothing.
+
+    A true termination always ends the return. A time-limit truncation ends it too for an
+    undiscounted stream (γ = 1: J_C and J_D are sums over the episode's horizon, and a critic
+    that does not see the time has no fixed point if the horizon is bootstrapped); a
+    discounted stream bootstraps V(final state) there. The cut at the end of a batch is not a
+    flag at all: GAE always bootstraps it.
+    """
+    terminated = np.asarray(terminated, dtype=bool)
+    return terminated | np.asarray(truncated, dtype=bool) if gamma >= 1.0 else terminated
+
+
 def gae(rewards, values, next_values, terminated, done, gamma: float, lam: float) -> np.ndarray:
     """GAE-λ advantages.
 

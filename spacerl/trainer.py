@@ -4,8 +4,9 @@ One update k:
 
 1. **collect** — ``batch_size`` samples from fresh resets seeded by (seed, k);
 2. **evaluate** — D(s) = KL(π^k ‖ π_B) for each baseline (the nearest is used), values of the
-   three critics, GAE-λ advantages with each stream's (γ, λ), J_R, J_C, J_D from the
-   completed episodes;
+   three critics, GAE-λ advantages with each stream's (γ, λ) (bootstrapping the batch's cut
+   episodes, and time-limit truncations of the discounted reward; see
+   :func:`~spacerl.advantages.terminal_flags`), J_R, J_C, J_D from the completed episodes;
 3. **linearise** — g, a, c (gradients of the importance-sampled surrogates, in per-episode
    units), b = J_D − h_D^k, d = J_C − h_C, F (damped Fisher on a subsample);
 4. **step** — the algorithm's rule (:mod:`spacerl.algorithms`), a line search for TRPO/CPO;
@@ -28,7 +29,7 @@ import numpy as np
 import torch
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
-from spacerl.advantages import episode_sums, gae
+from spacerl.advantages import episode_sums, gae, terminal_flags
 from spacerl.algorithms import ALGORITHMS, Linearisation, SurrogateChange, line_search
 from spacerl.baselines import BaselineSet
 from spacerl.checkpoint import load_checkpoint, save_checkpoint
@@ -216,8 +217,8 @@ class Trainer:
         # --- advantages (GAE-λ per stream) and critic targets ---------------------------------
         values, next_values = self._values(batch)
         streams = ((batch.rewards, cfg.gamma, cfg.lam_r), (batch.costs, cfg.gamma_c, cfg.lam_c), (div, cfg.gamma_d, cfg.lam_d))
-        advs = np.stack([gae(r, values[i], next_values[i], batch.terminated, batch.done, g, lam)
-                         for i, (r, g, lam) in enumerate(streams)])
+        advs = np.stack([gae(r, values[i], next_values[i], terminal_flags(batch.terminated, batch.truncated, g),
+                             batch.done, g, lam) for i, (r, g, lam) in enumerate(streams)])
         targets = torch.as_tensor((advs + values).reshape(3, -1), dtype=torch.float32)
         adv_t = torch.as_tensor(advs.reshape(3, -1), dtype=torch.float32)
         adv_t = adv_t - adv_t.mean(1, keepdim=True)  # baseline subtraction; the scale is kept (units matter)

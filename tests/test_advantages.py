@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from spacerl.advantages import episode_sums, gae
+from spacerl.advantages import episode_sums, gae, terminal_flags
 from spacerl.sampling import plan_sampling
 
 
@@ -77,3 +77,15 @@ def test_plan_sampling():
     assert t % 15 == 0 and n <= 1000 and n * t >= 50_000 and n * t < 50_000 + 15 * t
     n, t = plan_sampling(1000, None, 16)
     assert n == 16 and n * t >= 1000
+
+
+def test_time_limit_ends_undiscounted_streams_only():
+    term = np.array([[False], [True], [False]])
+    trunc = np.array([[True], [False], [False]])
+    assert terminal_flags(term, trunc, 0.995).tolist() == [[False], [True], [False]]
+    assert terminal_flags(term, trunc, 1.0).tolist() == [[True], [True], [False]]
+    # an undiscounted stream cut by the time limit: no value added at the horizon
+    r, v, v_next = np.ones((1, 1)), np.zeros((1, 1)), np.full((1, 1), 7.0)
+    done = np.array([[True]])
+    assert gae(r, v, v_next, terminal_flags([[False]], [[True]], 1.0), done, 1.0, 1.0)[0, 0] == 1.0
+    assert gae(r, v, v_next, terminal_flags([[False]], [[True]], 0.9), done, 0.9, 1.0)[0, 0] == 1.0 + 0.9 * 7.0
