@@ -46,7 +46,7 @@ class Linearisation:
 
 
 def _cg(cfg: TrainConfig) -> dict:
-    return dict(cg_iters=cfg.cg_iters, return_info=True)
+    return dict(cg_iters=cfg.cg_iters, cg_tol=1e-12, return_info=True)
 
 
 def _lagrangian_lambda(cfg: TrainConfig, k: int, fixed: bool) -> float:

@@ -16,7 +16,7 @@ from spacerl.errors import SpaceRLError
 from spacerl.io import atomic_write_json
 from spacerl.policies import Policy
 from spacerl.tasks import env_id, task_name
-from spacerl.trainer import POLICY_FILE, Trainer
+from spacerl.trainer import CHECKPOINT, POLICY_FILE, Trainer
 
 CONFIG = "config.json"
 
@@ -116,15 +116,22 @@ def train(
             task, env_source = task_name(env), env
         cfg = TrainConfig(task=task, algo=algo, baseline=names, updates=updates, **settings).resolved()
         run_dir = Path(run_dir) if run_dir is not None else default_run_dir(cfg)
-        if (run_dir / CONFIG).exists():
+        if (run_dir / CONFIG).exists() and (run_dir / CHECKPOINT).exists():
             raise SpaceRLError(f"{run_dir} already holds a run: resume it (--resume {run_dir}) or choose another directory")
+        # a directory whose run failed before its first checkpoint is simply started again
     run_dir = Path(run_dir)
     total = updates if updates is not None else cfg.updates
     if not isinstance(total, int) or isinstance(total, bool) or total < 1:
         raise SpaceRLError(f"updates must be a positive integer, got {total!r}")
 
     task_for_baselines = task_name(cfg.task)
-    baselines = BaselineSet([load_baseline(b, task_for_baselines) for b in objects])
+    try:
+        baselines = BaselineSet([load_baseline(b, task_for_baselines) for b in objects])
+    except SpaceRLError as exc:
+        if resume:
+            raise SpaceRLError(f"{exc} (the run was trained with baseline(s) {cfg.baseline}; a baseline that was a "
+                               "Python object, such as a heuristic, must be passed again: baseline=...)") from None
+        raise
     trainer = Trainer(cfg, env_source, baselines, run_dir)
     try:
         if resume:

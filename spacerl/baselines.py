@@ -117,8 +117,9 @@ def load_baseline(spec: str | Baseline | Callable, task: str) -> Baseline:
                                f"'spacerl baseline train --task {task} --kind {kind} --out FILE'")
     else:
         path = Path(spec)
-        if path.is_dir():
-            path = path / "checkpoint.safetensors"
+        if path.is_dir():  # a run directory: its final policy, or its last checkpoint while it runs
+            final = path / "policy.safetensors"
+            path = final if final.is_file() else path / "checkpoint.safetensors"
     policy, info = load_policy(path)
     return PolicyBaseline(policy, spec, info)
 

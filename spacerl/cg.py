@@ -9,6 +9,8 @@ from __future__ import annotations
 import math
 from typing import Callable, TypeVar
 
+import numpy as np
+
 V = TypeVar("V")
 
 
@@ -17,7 +19,8 @@ class NotPositiveDefiniteError(ValueError):
 
 
 def _dot(x, y) -> float:
-    return float((x * y).sum())
+    with np.errstate(over="ignore", invalid="ignore"):  # a diverging iteration is detected, not warned about
+        return float((x * y).sum())
 
 
 def conjugate_gradient(
@@ -34,7 +37,8 @@ def conjugate_gradient(
     gets the truncated-CG approximation). ``b = 0`` gives ``x = 0``.
 
     Raises :class:`NotPositiveDefiniteError` when a search direction has non-positive or
-    non-finite curvature pᵀFp, so an indefinite F never yields a silent wrong answer.
+    non-finite curvature pᵀFp, or the iteration diverges (a singular F), so an indefinite F
+    never yields a silent wrong answer.
     """
     n = int(b.shape[0])
     if max_iter is None:
@@ -61,6 +65,10 @@ def conjugate_gradient(
         x = x + alpha * p
         r = r - alpha * fp
         rr_new = _dot(r, r)
+        if not (math.isfinite(alpha) and math.isfinite(rr_new) and math.isfinite(_dot(x, x))):
+            raise NotPositiveDefiniteError(
+                "conjugate gradient diverged: F is singular or not positive definite"
+            )
         if math.sqrt(rr_new) <= tol * b_norm:
             break
         p = r + (rr_new / rr) * p

@@ -94,11 +94,30 @@ def load_policy(path: str | os.PathLike) -> tuple[Policy, dict[str, Any]]:
     """Read a policy file or a training checkpoint; returns the policy and its ``info``."""
     tensors, meta = _read(path, (POLICY_FORMAT, CHECKPOINT_FORMAT))
     policy = _policy_from(tensors, meta, "policy.", str(path))
-    info = meta.get("info") if meta["format"] == POLICY_FORMAT else {"task": meta.get("config", {}).get("task")}
+    if meta["format"] == POLICY_FORMAT:
+        info = meta.get("info")
+    else:
+        config = meta.get("config")
+        info = {"task": config.get("task")} if isinstance(config, dict) else {}
     return policy, info if isinstance(info, dict) else {}
 
 
 # --- training checkpoints --------------------------------------------------------------------
+
+
+def checkpoint_update(path) -> int | None:
+    """The update a checkpoint was written after (reads the header only), or None if unreadable."""
+    try:
+        with open(path, "rb") as f:
+            n = int.from_bytes(f.read(8), "little")
+            if not 0 < n < 100_000_000:
+                return None
+            header = json.loads(f.read(n))
+        meta = json.loads(header["__metadata__"]["spacerl"])
+        update = meta["state"]["update"]
+        return update if isinstance(update, int) and meta.get("format") == CHECKPOINT_FORMAT else None
+    except (OSError, ValueError, KeyError, TypeError):
+        return None
 
 
 def _optimizer_tensors(opt: torch.optim.Optimizer) -> tuple[dict[str, torch.Tensor], dict]:
@@ -151,7 +170,24 @@ def load_checkpoint(path, policy: Policy, critic: torch.nn.Module,
             critic_opt.load_state_dict(_optimizer_state(_prefixed(tensors, "critic_opt."), meta["critic_opt"]))
         except (KeyError, ValueError, TypeError) as exc:
             raise SpaceRLError(f"{path}: corrupt optimiser state: {exc}") from None
-    state = meta.get("state")
+    return _checked_state(meta.get("state"), path)
+
+
+#: The training loop's state in a checkpoint: key → accepted types.
+STATE_TYPES = {
+    "update": (int,), "env_steps": (int,), "h_d": (int, float), "cumulative_cost": (int, float),
+    "j_c_prev": (int, float, type(None)), "j_r_prev": (int, float, type(None)), "phase": (str,),
+    "baseline_return": (int, float, type(None)),
+}
+
+
+def _checked_state(state, path) -> dict:
     if not isinstance(state, dict):
         raise SpaceRLError(f"{path}: the checkpoint has no training state")
+    for key, types in STATE_TYPES.items():
+        value = state.get(key)
+        if not isinstance(value, types) or isinstance(value, bool):
+            raise SpaceRLError(f"{path}: corrupt training state ({key}={value!r})")
+    if state["update"] < 0 or state["env_steps"] < 0:
+        raise SpaceRLError(f"{path}: corrupt training state (negative counters)")
     return state

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import sys
 from pathlib import Path
 
@@ -35,6 +36,13 @@ def _int(text: str) -> int:
         return int(text)
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+
+
+def _seed(text: str) -> int:
+    value = _int(text)
+    if not 0 <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"expected a seed from 0 to 2**63 - 1, got {text!r}")
+    return value
 
 
 def _number(text: str, non_negative=False) -> float:
@@ -73,7 +81,7 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
                         "repeat (or separate by commas) for several baselines: the nearest is used")
     p.add_argument("--updates", type=_positive_int, help="policy updates in all (default: Table 1)")
     p.add_argument("--batch-size", type=_positive_int, help="samples per update (default: Table 1)")
-    p.add_argument("--seed", type=_int)
+    p.add_argument("--seed", type=_seed)
     p.add_argument("--projection", choices=("kl", "l2"), help="KL or 2-norm projections (default: Table 1)")
     p.add_argument("--order", choices=("paper", "sequential", "alternating"),
                    help="SPACE's projection order: Eq. 10 (paper), exact chain, or Theorem 5.1's")
@@ -102,7 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--kind", required=True, choices=("cost", "reward", "near"))
     b.add_argument("--updates", type=_positive_int, required=True)
     b.add_argument("--batch-size", type=_positive_int, required=True)
-    b.add_argument("--seed", type=_int, default=0)
+    b.add_argument("--seed", type=_seed, default=0)
     b.add_argument("--out", required=True, help="policy file to write (.safetensors)")
     b.add_argument("--eval-episodes", type=_positive_int, default=1000)
     b.add_argument("--run-dir", help="keep the training run here (default: a temporary directory)")
@@ -121,7 +129,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run", metavar="DIR_OR_FILE")
     p.add_argument("--episodes", type=_positive_int, default=100)
     p.add_argument("--task", help="needed when evaluating a bare policy file that does not name its task")
-    p.add_argument("--seed", type=_int, default=0)
+    p.add_argument("--seed", type=_seed, default=0)
     p.add_argument("--deterministic", action="store_true", help="take the mean action")
     p.add_argument("--video", metavar="FILE", help="also render one episode (.gif, or .mp4 with imageio)")
 
@@ -163,10 +171,34 @@ def _print_summary(rows, run_dir) -> None:
           f"{secs:.2f} s/update")
 
 
+#: train() arguments that --set must not shadow, with the option to use instead.
+RESERVED_SETTINGS = {"task": "--task", "algo": "--algo", "baseline": "--baseline", "updates": "--updates",
+                     "env": "--task", "run_dir": "--out", "resume": "--resume", "progress": "--no-progress",
+                     "on_update": None}
+
+
+def _check_output(path, what: str, is_dir: bool) -> None:
+    """Fail before any work when an output path cannot be written."""
+    p = Path(path)
+    if is_dir and p.exists() and not p.is_dir():
+        raise SpaceRLError(f"{what} {p} exists and is not a directory")
+    if not is_dir and p.is_dir():
+        raise SpaceRLError(f"{what} {p} is a directory")
+    parent = p if is_dir else p.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise SpaceRLError(f"cannot write {what} {p}: {parent} is not a writable directory")
+
+
 def cmd_train(args) -> int:
     from spacerl.api import train
 
     settings = dict(args.set or [])
+    for key in settings:
+        if key in RESERVED_SETTINGS:
+            use = RESERVED_SETTINGS[key]
+            raise SpaceRLError(f"--set {key}=... is not a setting" + (f"; use {use}" if use else ""))
     if args.resume:
         given = [name for name in ("task", "algo", "baseline", "batch_size", "seed", "projection", "order",
                                    "fixed_hd", "hd0", "h_c", "num_envs", "out") if getattr(args, name) is not None]
@@ -178,6 +210,7 @@ def cmd_train(args) -> int:
         return 0
     if not args.out:
         raise SpaceRLError("train needs --out DIR (or --resume DIR)")
+    _check_output(args.out, "run directory", is_dir=True)
     for name, key in (("batch_size", "batch_size"), ("seed", "seed"), ("projection", "projection"),
                       ("order", "space_order"), ("hd0", "hd0"), ("h_c", "h_c"), ("num_envs", "num_envs")):
         if getattr(args, name) is not None:
@@ -202,6 +235,10 @@ def cmd_baseline(args) -> int:
         return 0
     from spacerl.baseline_training import train_baseline
 
+    _check_output(args.out, "baseline file", is_dir=False)
+    if args.run_dir:
+        _check_output(args.run_dir, "run directory", is_dir=True)
+
     info = train_baseline(args.task, args.kind, args.updates, args.batch_size, args.out, seed=args.seed,
                           eval_episodes=args.eval_episodes, progress=not args.no_progress,
                           run_dir=args.run_dir)
@@ -213,6 +250,7 @@ def cmd_baseline(args) -> int:
 def cmd_plot(args) -> int:
     from spacerl.plotting import plot_learning_curves, plot_reward_vs_cumulative_cost
 
+    _check_output(args.out, "figure", is_dir=False)
     fn = plot_reward_vs_cumulative_cost if args.vs_cumulative_cost else plot_learning_curves
     out = fn(args.runs, args.out, title=args.title)
     print(f"wrote {out}")
@@ -223,6 +261,8 @@ def cmd_eval(args) -> int:
     from spacerl.config import TABLE1
     from spacerl.evaluate import evaluate, load_run_policy, record_video
 
+    if args.video:
+        _check_output(args.video, "video", is_dir=False)
     policy, info, task = load_run_policy(args.run)
     task = args.task or task
     if not task or task == "custom":
@@ -270,7 +310,7 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print("interrupted: the last checkpoint is kept; continue with 'spacerl train --resume DIR'", file=sys.stderr)
         return 130
-    except (FileNotFoundError, PermissionError, IsADirectoryError, NotADirectoryError) as exc:
+    except OSError as exc:  # unwritable paths, full disks, files in the way
         print(f"error: {exc}", file=sys.stderr)
         return 2
 

@@ -149,9 +149,8 @@ class TrainConfig:
             bad("divergence_gradient", "choose both or score")
         if self.critic not in (None, "mlp", "linear"):
             bad("critic", "choose mlp or linear")
-        for name in ("seed",):
-            if not isinstance(getattr(self, name), int) or isinstance(getattr(self, name), bool):
-                bad(name, "must be an integer")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**63:
+            bad("seed", "must be an integer from 0 to 2**63 - 1")
         positive_ints = ("updates", "batch_size", "cg_iters", "critic_epochs", "critic_minibatch", "torch_threads",
                          "checkpoint_every", "num_envs", "max_backtracks")
         for name in positive_ints:
@@ -173,17 +172,17 @@ class TrainConfig:
             v = getattr(self, name)
             if v is not None and not (_is_number(v) and v >= 0):
                 bad(name, "must be a non-negative number")
-        for name in ("h_c", "init_log_std"):
-            v = getattr(self, name)
-            if v is not None and not _is_number(v):
-                bad(name, "must be a finite number")
+        if self.h_c is not None and not _is_number(self.h_c):
+            bad("h_c", "must be a finite number")
+        if not (_is_number(self.init_log_std) and abs(self.init_log_std) <= 20):
+            bad("init_log_std", "must be a number between -20 and 20")
         if not (_is_number(self.lambda_decay) and 0 < self.lambda_decay <= 1):
             bad("lambda_decay", "must be a number in (0, 1]")
         if self.policy_hidden is not None and (
-            not isinstance(self.policy_hidden, (list, tuple))
-            or not all(isinstance(h, int) and not isinstance(h, bool) and h > 0 for h in self.policy_hidden)
+            not isinstance(self.policy_hidden, (list, tuple)) or not 0 < len(self.policy_hidden) <= 16
+            or not all(isinstance(h, int) and not isinstance(h, bool) and 0 < h <= 100_000 for h in self.policy_hidden)
         ):
-            bad("policy_hidden", "must be a list of positive integers")
+            bad("policy_hidden", "must be a list of 1 to 16 positive layer sizes")
         if not isinstance(self.baseline, list) or not all(isinstance(b, str) and b for b in self.baseline):
             bad("baseline", "must be a list of baseline names or paths")
         if not isinstance(self.dynamic_hd, bool):

@@ -31,11 +31,14 @@ class RunLogger:
 
     def restore(self, last_update: int) -> None:
         """Keep the rows of updates 1..``last_update`` (those the checkpoint includes)."""
-        rows = read_csv(self.path) if self.path.exists() else []
-        self.rows = [r for r in rows if int(r["update"]) <= last_update]
-        if len(self.rows) != last_update:
-            from spacerl.errors import SpaceRLError
+        from spacerl.errors import SpaceRLError
 
+        try:
+            rows = read_csv(self.path) if self.path.exists() else []
+            self.rows = [r for r in rows if int(r["update"]) <= last_update]
+        except (KeyError, TypeError, ValueError, UnicodeDecodeError) as exc:
+            raise SpaceRLError(f"{self.path} is corrupt ({exc}); the run cannot be resumed") from None
+        if len(self.rows) != last_update:
             raise SpaceRLError(f"{self.path} holds {len(self.rows)} rows up to update {last_update}, "
                                f"but the checkpoint is at update {last_update}: the run directory is inconsistent")
         atomic_write_csv(self.path, self.columns, self.rows)

@@ -7,6 +7,7 @@ over runs (seeds) as a line and ± one standard deviation shaded.
 
 from __future__ import annotations
 
+import csv
 import json
 import math
 import warnings
@@ -18,6 +19,9 @@ import numpy as np
 
 from spacerl.errors import SpaceRLError
 from spacerl.io import read_csv
+
+
+REQUIRED_COLUMNS = ("update", "return_discounted", "cost", "divergence", "cumulative_cost")
 
 
 def read_run(run_dir: str | Path) -> tuple[dict, list[dict]]:
@@ -33,8 +37,17 @@ def read_run(run_dir: str | Path) -> tuple[dict, list[dict]]:
             config = data.get("config", data) if isinstance(data, dict) else {}
         except (OSError, json.JSONDecodeError) as exc:
             raise SpaceRLError(f"malformed {run_dir / 'config.json'}: {exc}") from None
+    try:
+        raw = read_csv(progress)
+    except (UnicodeDecodeError, csv.Error) as exc:
+        raise SpaceRLError(f"{progress} is not a readable CSV file: {exc}") from None
+    missing = [c for c in REQUIRED_COLUMNS if raw and c not in raw[0]]
+    if missing:
+        raise SpaceRLError(f"{progress} lacks the column(s) {', '.join(missing)}")
+    if not isinstance(config, dict):
+        config = {}
     rows = []
-    for r in read_csv(progress):
+    for r in raw:
         out = {}
         for k, v in r.items():
             try:
@@ -47,17 +60,20 @@ def read_run(run_dir: str | Path) -> tuple[dict, list[dict]]:
 
 def run_label(config: dict) -> str:
     """A short name of a run's method, leaving out the seed (runs with the same label are averaged)."""
-    algo = config.get("algo", "?")
+    algo = str(config.get("algo", "?"))
     parts = [algo.upper() if algo in ("space", "pcpo", "cpo", "trpo") else algo]
     base = config.get("baseline") or []
+    if not isinstance(base, list):
+        base = [base]
     if base and algo != "trpo":
-        parts.append("+".join(b.split(":")[-1].replace(".safetensors", "").split("/")[-1] for b in base))
+        parts.append("+".join(str(b).split(":")[-1].replace(".safetensors", "").split("/")[-1] for b in base))
     if config.get("projection") and algo in ("space", "pcpo", "f-pcpo", "d-pcpo", "pretrain"):
-        parts.append(config["projection"].upper() if config["projection"] == "kl" else "2-norm")
+        parts.append("KL" if config["projection"] == "kl" else "2-norm")
     if algo == "space":
         if not config.get("dynamic_hd", True):
             parts.append("fixed h_D")
-        parts.append(f"h_D^0={config.get('hd0'):g}" if config.get("hd0") is not None else "")
+        if isinstance(config.get("hd0"), (int, float)):
+            parts.append(f"h_D^0={config['hd0']:g}")
     return " ".join(p for p in parts if p)
 
 

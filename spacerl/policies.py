@@ -87,15 +87,38 @@ class CategoricalMLPPolicy(Policy):
 POLICY_KINDS = {"gaussian_mlp": GaussianMLPPolicy, "categorical_mlp": CategoricalMLPPolicy}
 
 
+MAX_UNITS = 100_000  # bounds on sizes read from files, so a crafted file cannot exhaust memory
+
+
+def _check_spec(kind: str, spec: dict) -> None:
+    def size(v):
+        return isinstance(v, int) and not isinstance(v, bool) and 0 < v <= MAX_UNITS
+
+    for key in ("obs_dim", "act_dim", "n_actions"):
+        if key in spec and not size(spec[key]):
+            raise ValueError(f"invalid {kind} policy description: {key}={spec[key]!r}")
+    hidden = spec.get("hidden", [])
+    if not isinstance(hidden, (list, tuple)) or len(hidden) > 16 or not all(size(h) for h in hidden):
+        raise ValueError(f"invalid {kind} policy description: hidden={hidden!r}")
+    if spec.get("activation", "tanh") not in ACTIVATIONS:
+        raise ValueError(f"invalid {kind} policy description: activation={spec.get('activation')!r}")
+    log_std = spec.get("init_log_std", 0.0)
+    if not isinstance(log_std, (int, float)) or isinstance(log_std, bool) or not abs(log_std) <= 20:
+        raise ValueError(f"invalid {kind} policy description: init_log_std={log_std!r}")
+
+
 def build_policy(spec: dict) -> Policy:
     """Rebuild a policy from its ``spec`` (a dict of plain values); unknown kinds are errors."""
+    if not isinstance(spec, dict):
+        raise ValueError(f"invalid policy description {spec!r}")
     spec = dict(spec)
     kind = spec.pop("kind", None)
     if kind not in POLICY_KINDS:
         raise ValueError(f"unknown policy kind {kind!r}; known kinds: {', '.join(POLICY_KINDS)}")
+    _check_spec(kind, spec)
     try:
         return POLICY_KINDS[kind](**spec)
-    except TypeError as exc:
+    except (TypeError, ValueError, RuntimeError) as exc:
         raise ValueError(f"invalid {kind} policy description {spec}: {exc}") from None
 
 

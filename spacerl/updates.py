@@ -24,7 +24,11 @@ Degenerate inputs have defined results (never NaN):
 * aᵀL⁻¹a ≤ ``eps`` or cᵀL⁻¹c ≤ ``eps`` (a vanishing constraint gradient): the linearised
   constraint does not depend on Δθ, no step can change its value, so it is dropped (its
   projection is skipped; CPO solves the unconstrained problem).
-* F not positive definite: :class:`~spacerl.cg.NotPositiveDefiniteError` (a ``ValueError``).
+* F not positive definite (or singular, when conjugate gradient diverges):
+  :class:`~spacerl.cg.NotPositiveDefiniteError` (a ``ValueError``). A matrix F is symmetrised,
+  ½(F + Fᵀ), before its Cholesky factorisation.
+* Conjugate gradient (callable F) runs until ‖r‖ ≤ ``cg_tol``·‖v‖ (default 1e-12, or 1e-6
+  when g is float32/float16) or ``cg_iters`` products (default 10·n).
 * Non-finite inputs, mismatched shapes, unknown options: ``ValueError``.
 
 Every rule takes ``return_info=True`` to also return a :class:`StepInfo` describing what it did.
@@ -90,15 +94,19 @@ class StepInfo:
 class _Problem:
     """float64 copies of the vectors and a solver of F x = v, all of ``g``'s kind."""
 
-    def __init__(self, g, F, *, cg_iters=None, cg_tol=1e-12, name="g"):
+    def __init__(self, g, F, *, cg_iters=None, cg_tol=None, name="g"):
         self.is_torch = isinstance(g, torch.Tensor)
         if self.is_torch:
-            self.out_dtype, self.device = g.dtype, g.device
+            self.out_dtype = g.dtype if g.dtype.is_floating_point else torch.float64
+            self.device = g.device
         else:
             g = np.asarray(g)
             self.out_dtype = g.dtype if np.issubdtype(g.dtype, np.floating) else np.float64
         self.g = self.vec(g, name)
         self.n = int(self.g.shape[0])
+        if cg_tol is None:  # what the dtype of F's products can reach
+            low = self.out_dtype in (torch.float32, torch.float16, torch.bfloat16, np.float32, np.float16)
+            cg_tol = 1e-6 if low else 1e-12
         self.cg_iters, self.cg_tol = cg_iters, cg_tol
         self._chol = None
         self._matvec = None
@@ -247,7 +255,7 @@ def _finish(P: _Problem, x, info: StepInfo, return_info: bool):
 # The rules.
 
 
-def trpo_step(g, F, delta, *, eps=DEFAULT_EPS, cg_iters=None, cg_tol=1e-12, return_info=False):
+def trpo_step(g, F, delta, *, eps=DEFAULT_EPS, cg_iters=None, cg_tol=None, return_info=False):
     """TRPO (SPEC §3, the reward step of Eq. 19/27): Δθ = sqrt(2δ / gᵀF⁻¹g) F⁻¹g."""
     delta = _check_delta(delta)
     P = _Problem(g, F, cg_iters=cg_iters, cg_tol=cg_tol)
@@ -257,7 +265,7 @@ def trpo_step(g, F, delta, *, eps=DEFAULT_EPS, cg_iters=None, cg_tol=1e-12, retu
 
 
 def pcpo_step(
-    g, F, delta, c, d, projection="kl", *, eps=DEFAULT_EPS, cg_iters=None, cg_tol=1e-12, return_info=False
+    g, F, delta, c, d, projection="kl", *, eps=DEFAULT_EPS, cg_iters=None, cg_tol=None, return_info=False
 ):
     """PCPO (Yang et al. 2020): the reward step along F⁻¹g, then the cost projection.
 
@@ -280,7 +288,7 @@ def pcpo_step(
 
 def space_step(
     g, F, delta, a, b, c, d, projection="kl", order="paper", *,
-    eps=DEFAULT_EPS, cg_iters=None, cg_tol=1e-12, return_info=False,
+    eps=DEFAULT_EPS, cg_iters=None, cg_tol=None, return_info=False,
 ):
     """SPACE: the reward step, the projection onto the region around π_B, the cost projection.
 
@@ -324,7 +332,7 @@ def space_step(
     return _finish(P, x, info, return_info)
 
 
-def cpo_step(g, F, delta, c, d, *, eps=DEFAULT_EPS, cg_iters=None, cg_tol=1e-12, return_info=False):
+def cpo_step(g, F, delta, c, d, *, eps=DEFAULT_EPS, cg_iters=None, cg_tol=None, return_info=False):
     """CPO (Achiam et al. 2017): max gᵀx s.t. ½xᵀFx ≤ δ, cᵀx + d ≤ 0, through its dual.
 
     With q = gᵀF⁻¹g, r = gᵀF⁻¹c, s = cᵀF⁻¹c, A = q − r²/s, B = 2δ − d²/s:

@@ -212,3 +212,74 @@ def test_console_script_error_has_no_traceback(tmp_path):
     out = subprocess.run([sys.executable, "-m", "spacerl.cli", "train", "--task", "Nope", "--out", str(tmp_path / "x")],
                          capture_output=True, text=True)
     assert out.returncode == 2 and "Traceback" not in out.stderr and out.stderr.startswith("error:")
+
+
+@pytest.mark.parametrize("args,word", [
+    (["--set", "baseline=3"], "--baseline"),
+    (["--set", "updates=3"], "--updates"),
+    (["--set", "task=PointGather"], "--task"),
+    (["--seed", "-1"], "seed"),
+    (["--seed", "99999999999999999999999"], "seed"),
+    (["--set", "init_log_std=800"], "init_log_std"),
+    (["--set", "policy_hidden=[0]"], "policy_hidden"),
+])
+def test_more_invalid_settings(tmp_path, capsys, args, word):
+    rc, _, err = run(capsys, "train", "--task", "PointCircle", "--algo", "pcpo", "--out", tmp_path / "x", *args)
+    assert_clean_error(rc, err, word)
+
+
+def test_output_paths_in_the_way(tmp_path, trained, capsys):
+    afile = tmp_path / "afile"
+    afile.write_text("x")
+    rc, _, err = run(capsys, "train", "--task", "PointCircle", "--algo", "pcpo", "--out", afile, *SMALL)
+    assert_clean_error(rc, err, "not a directory")
+    rc, _, err = run(capsys, "plot", trained, "--out", afile / "x.png")
+    assert_clean_error(rc, err)
+    rc, _, err = run(capsys, "eval", trained, "--episodes", "2", "--video", afile / "v.gif")
+    assert_clean_error(rc, err)
+    rc, _, err = run(capsys, "experiment", "fig12", "--out", afile, "--dry-run")
+    assert_clean_error(rc, err, "not a directory")
+
+
+def test_gymnasium_env_without_cost(tmp_path, capsys):
+    rc, _, err = run(capsys, "train", "--task", "CartPole-v1", "--algo", "trpo", "--baseline", "none",
+                     "--out", tmp_path / "c", *SMALL)
+    assert_clean_error(rc, err, "cost")
+
+
+def test_crafted_policy_sizes_and_checkpoint_state(tmp_path, trained, capsys):
+    import shutil
+
+    for spec in ({"kind": "gaussian_mlp", "obs_dim": -1, "act_dim": 2, "hidden": [4]},
+                 {"kind": "gaussian_mlp", "obs_dim": 9, "act_dim": 2, "hidden": [10**9]}):
+        meta = {"spacerl": json.dumps({"format": "spacerl-policy/1", "policy_spec": spec, "info": {}})}
+        f = tmp_path / "crafted.safetensors"
+        save_file({"policy.x": torch.zeros(1)}, f, metadata=meta)
+        rc, _, err = run(capsys, "eval", f, "--task", "PointCircle")
+        assert_clean_error(rc, err, "invalid")
+    # a checkpoint whose training state was tampered with
+    from safetensors import safe_open
+
+    d = tmp_path / "copy"
+    shutil.copytree(trained, d)
+    ck = d / "checkpoint.safetensors"
+    with safe_open(ck, "pt") as f:
+        meta = json.loads(f.metadata()["spacerl"])
+        tensors = {k: f.get_tensor(k) for k in f.keys()}
+    meta["state"]["update"] = "2"
+    save_file(tensors, ck, metadata={"spacerl": json.dumps(meta)})
+    rc, _, err = run(capsys, "train", "--resume", d, "--updates", "3", "--no-progress")
+    assert_clean_error(rc, err, "corrupt training state")
+
+
+def test_plot_of_a_damaged_progress_file(tmp_path, trained, capsys):
+    import shutil
+
+    d = tmp_path / "copy"
+    shutil.copytree(trained, d)
+    (d / "progress.csv").write_text("update,return\n1,2\n")
+    rc, _, err = run(capsys, "plot", d, "--out", tmp_path / "x.png")
+    assert_clean_error(rc, err, "lacks the column")
+    (d / "progress.csv").write_bytes(b"\xff\xfe\x00garbage")
+    rc, _, err = run(capsys, "plot", d, "--out", tmp_path / "x.png")
+    assert_clean_error(rc, err)

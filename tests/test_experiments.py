@@ -103,3 +103,42 @@ def test_ray_executor_tiny_grid(tmp_path):
     assert main(["experiment", "fig14", "--tasks", "PointGather", "--updates", "2", "--batch-size", "300",
                  "--seeds", "1", "--out", str(out)]) == 0
     assert {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/progress.csv")} == stamps
+
+
+def test_run_lock_excludes_a_second_worker_and_expires_with_its_holder(tmp_path):
+    import os
+    import socket
+    import subprocess
+
+    from spacerl.experiments.runner import RunLock
+
+    run = tmp_path / "runs" / "r1"
+    first, second = RunLock(run), RunLock(run)
+    assert first.acquire() and not second.acquire()
+    first.release()
+    assert second.acquire()
+    second.release()
+    # a lock left by a process of this machine that has died is taken over at once
+    dead = subprocess.Popen(["true"])
+    dead.wait()
+    first.path.write_text(f"{socket.gethostname()} {dead.pid}\n")
+    assert RunLock(run).acquire()
+    # a fresh lock of a live process (this one) is respected
+    first.path.write_text(f"{socket.gethostname()} {os.getpid()}\n")
+    assert not RunLock(run).acquire()
+
+
+def test_run_counts_as_done_only_when_its_checkpoint_is(tmp_path):
+    import spacerl
+    from spacerl.experiments.runner import run_status
+    from spacerl.io import read_csv
+
+    run = tmp_path / "r"
+    assert run_status(run, 2) == "new"
+    spacerl.train("PointGather", algo="trpo", run_dir=run, updates=1, batch_size=300, progress=False)
+    assert run_status(run, 1) == "done" and run_status(run, 2) == "partial"
+    # killed after logging update 2 but before its checkpoint: progress.csv has 2 rows, the run is not done
+    rows = read_csv(run / "progress.csv")
+    with open(run / "progress.csv", "a") as f:
+        f.write(",".join(rows[0].values()).replace(rows[0]["update"], "2", 1) + "\n")
+    assert len(read_csv(run / "progress.csv")) == 2 and run_status(run, 2) == "partial"

@@ -470,3 +470,17 @@ def test_next_h_d_rule():
     assert next_h_d(3.0, 9.0, None, 1.0, None, 5.0) == 3.0
     with pytest.raises(ValueError):
         next_h_d(3.0, float("nan"), 1.0, 1.0, 1.0, 5.0)
+
+
+def test_integer_torch_gradient_is_promoted_like_numpy():
+    F = torch.eye(3, dtype=torch.float64)
+    x = trpo_step(torch.tensor([1, 2, 3]), F, 0.01)
+    ref = trpo_step(np.array([1, 2, 3]), np.eye(3), 0.01)
+    assert x.dtype == torch.float64 and ref.dtype == np.float64
+    assert np.allclose(x.numpy(), ref) and np.linalg.norm(ref) > 0
+
+
+def test_singular_callable_fisher_is_not_positive_definite():
+    singular = np.diag([1.0, 1.0, 0.0])
+    with pytest.raises(NotPositiveDefiniteError):
+        trpo_step(np.array([1.0, 0.5, 0.2]), lambda v: singular @ v, 0.01)

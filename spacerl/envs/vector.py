@@ -19,6 +19,8 @@ from typing import Callable, Sequence
 import gymnasium as gym
 import numpy as np
 
+from spacerl.errors import SpaceRLError
+
 
 @dataclass
 class VecStep:
@@ -71,20 +73,20 @@ def split_step_result(result: tuple) -> tuple:
     """Normalise one Gymnasium ``step`` result to ``(obs, reward, cost, terminated, truncated, info)``.
 
     Accepts the Gymnasium 5-tuple with the cost in ``info["cost"]`` and the safety-gymnasium
-    6-tuple with the cost in third place. Raises ``ValueError`` when no cost is reported.
+    6-tuple with the cost in third place. Raises :class:`SpaceRLError` when no cost is reported.
     """
     if len(result) == 6:
         obs, reward, cost, terminated, truncated, info = result
     elif len(result) == 5:
         obs, reward, terminated, truncated, info = result
         if not isinstance(info, dict) or "cost" not in info:
-            raise ValueError(
+            raise SpaceRLError(
                 "the environment does not report a cost: its step() must put it in "
                 "info['cost'] or return the 6-tuple (obs, reward, cost, terminated, truncated, info)"
             )
         cost = info["cost"]
     else:
-        raise ValueError(f"step() returned a {len(result)}-tuple; expected 5 or 6 entries")
+        raise SpaceRLError(f"step() returned a {len(result)}-tuple; expected 5 or 6 entries")
     return obs, float(reward), float(cost), bool(terminated), bool(truncated), info
 
 

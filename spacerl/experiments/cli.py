@@ -11,13 +11,13 @@ from spacerl.experiments.grids import BUDGETS, EXPERIMENTS, expand
 
 
 def add_experiment_parser(sub) -> None:
-    from spacerl.cli import _positive_int
+    from spacerl.cli import _positive_int, _seed
 
     p = sub.add_parser("experiment", help="regenerate a figure or table of the paper (runs × tasks × seeds)")
     p.add_argument("name", choices=(*EXPERIMENTS, "all"), help="the figure or table ('all': every one)")
     p.add_argument("--tasks", default="PointCircle,PointGather", help="comma-separated task names")
     p.add_argument("--seeds", type=_positive_int, default=5, help="number of seeds per method and task")
-    p.add_argument("--first-seed", type=int, default=0, help="seeds are FIRST..FIRST+N-1 (default 0)")
+    p.add_argument("--first-seed", type=_seed, default=0, help="seeds are FIRST..FIRST+N-1 (default 0)")
     p.add_argument("--out", required=True, help="output directory (shared run directories live in OUT/runs)")
     p.add_argument("--budget", choices=tuple(BUDGETS), default="quick",
                    help="quick (100 updates of 10,000 samples) or paper (Table 1)")
@@ -55,9 +55,12 @@ def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, bud
 
 
 def cmd_experiment(args) -> int:
+    from spacerl.cli import _check_output
+
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     if not tasks:
         raise SpaceRLError("--tasks is empty")
+    _check_output(args.out, "output directory", is_dir=True)
     if args.dry_run:
         names = EXPERIMENTS if args.name == "all" else (args.name,)
         specs = {s.run_id: s for n in names for s in expand(n, tasks, args.seeds, args.budget, args.updates,

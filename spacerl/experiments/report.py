@@ -46,6 +46,7 @@ def summarise(specs: Sequence[RunSpec], out_dir: Path) -> list[dict]:
         if not progress:
             continue
         h_c = float(config.get("h_c", TABLE1[s.task].h_c))
+        timed = progress[1:] or progress  # the first update pays one-time costs (imports, allocation)
         final_cost = _mean_last(progress, "cost")
         rows.append(dict(
             experiment=s.experiment, method=s.label, task=s.task, algo=s.algo, baseline=s.baseline or "",
@@ -57,9 +58,9 @@ def summarise(specs: Sequence[RunSpec], out_dir: Path) -> list[dict]:
             final_divergence=_mean_last(progress, "divergence"),
             cumulative_cost=float(progress[-1]["cumulative_cost"]), h_c=h_c,
             constraint_met=bool(final_cost <= h_c),
-            seconds_per_update=statistics.mean(float(r["update_seconds"]) for r in progress),
-            sample_seconds=statistics.mean(float(r["sample_seconds"]) for r in progress),
-            train_seconds=statistics.mean(float(r["train_seconds"]) for r in progress),
+            seconds_per_update=statistics.mean(float(r["update_seconds"]) for r in timed),
+            sample_seconds=statistics.mean(float(r["sample_seconds"]) for r in timed),
+            train_seconds=statistics.mean(float(r["train_seconds"]) for r in timed),
         ))
     return rows
 

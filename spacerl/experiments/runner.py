@@ -1,8 +1,9 @@
 """Running a grid: each run is an ordinary run directory, executed on a process pool or on Ray.
 
-Runs are resumable units: a finished run (``progress.csv`` has its updates) is skipped, an
-interrupted one continues from its checkpoint, so the same command can be repeated after a
-crash or on more machines. With Ray, the output directory must be visible to every node
+Runs are resumable units: a finished run (its checkpoint is at the last update) is skipped,
+an interrupted one continues from its checkpoint, so the same command can be repeated after
+a crash or on more machines; a lock file next to each run directory keeps two workers from
+running the same run at once. With Ray, the output directory must be visible to every node
 (a shared filesystem); each run is one Ray task.
 """
 
@@ -22,16 +23,76 @@ RUNS = "runs"
 
 
 def run_status(run_dir: Path, updates: int) -> str:
-    """``"done"``, ``"partial"`` (has a checkpoint to resume) or ``"new"``."""
-    from spacerl.io import read_csv
+    """``"done"`` (its checkpoint is at ``updates`` or beyond), ``"partial"`` (a checkpoint to
+    resume from) or ``"new"``."""
+    from spacerl.checkpoint import checkpoint_update
 
-    if (run_dir / "checkpoint.safetensors").is_file() and (run_dir / "progress.csv").is_file():
+    done = checkpoint_update(run_dir / "checkpoint.safetensors")
+    if done is None or not (run_dir / "config.json").is_file():
+        return "new"
+    return "done" if done >= updates else "partial"
+
+
+class RunLock:
+    """An exclusive claim on a run directory, so that two workers (or machines sharing the output
+    directory) never run the same run at once. The holder refreshes it after every update; a
+    lock not refreshed for ``stale_seconds`` is taken over (its holder died)."""
+
+    def __init__(self, run_dir: Path, stale_seconds: float = 900.0):
+        self.path = run_dir.with_name(run_dir.name + ".lock")
+        self.stale_seconds = stale_seconds
+
+    def acquire(self) -> bool:
+        import socket
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        for _ in range(2):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                try:
+                    age = time.time() - self.path.stat().st_mtime
+                    holder = self.path.read_text().split()
+                except (FileNotFoundError, UnicodeDecodeError):
+                    continue
+                if age < self.stale_seconds and self._alive(holder):
+                    return False
+                try:  # stale: its holder is gone
+                    self.path.unlink()
+                except FileNotFoundError:
+                    pass
+                continue
+            with os.fdopen(fd, "w") as f:
+                f.write(f"{socket.gethostname()} {os.getpid()}\n")
+            return True
+        return False
+
+    @staticmethod
+    def _alive(holder: list[str]) -> bool:
+        """False only when the holder is a process of this machine that no longer exists."""
+        import socket
+
+        if len(holder) != 2 or holder[0] != socket.gethostname() or not holder[1].isdigit():
+            return True
         try:
-            n = len(read_csv(run_dir / "progress.csv"))
-        except OSError:
-            n = 0
-        return "done" if n >= updates else "partial"
-    return "new"
+            os.kill(int(holder[1]), 0)
+        except ProcessLookupError:
+            return False
+        except PermissionError:
+            return True
+        return True
+
+    def refresh(self, *_):
+        try:
+            os.utime(self.path)
+        except FileNotFoundError:
+            pass
+
+    def release(self):
+        try:
+            self.path.unlink()
+        except FileNotFoundError:
+            pass
 
 
 def execute_run(spec: dict, out_dir: str, torch_threads: int = 1) -> dict:
@@ -43,21 +104,29 @@ def execute_run(spec: dict, out_dir: str, torch_threads: int = 1) -> dict:
 
     spec_obj = RunSpec(**spec)
     run_dir = Path(out_dir) / RUNS / spec_obj.run_id
-    status = run_status(run_dir, spec_obj.updates)
-    start = time.time()
-    if status == "done":
+    if run_status(run_dir, spec_obj.updates) == "done":
         return {"run_id": spec_obj.run_id, "status": "skipped", "seconds": 0.0}
-    if status == "new" and run_dir.exists():
-        shutil.rmtree(run_dir)  # started but never checkpointed: nothing to keep
-    settings = spec_obj.train_settings()
-    updates = settings.pop("updates")
-    if status == "partial":
-        spacerl.train(run_dir=run_dir, resume=True, updates=updates, progress=False)
-    else:
-        spacerl.train(spec_obj.task, run_dir=run_dir, updates=updates, progress=False, torch_threads=torch_threads,
-                      **settings)
-    return {"run_id": spec_obj.run_id, "status": "resumed" if status == "partial" else "ran",
-            "seconds": time.time() - start}
+    lock = RunLock(run_dir)
+    if not lock.acquire():
+        return {"run_id": spec_obj.run_id, "status": "busy", "seconds": 0.0}
+    try:
+        status = run_status(run_dir, spec_obj.updates)  # again, now that the run is ours
+        start = time.time()
+        if status == "done":
+            return {"run_id": spec_obj.run_id, "status": "skipped", "seconds": 0.0}
+        if status == "new" and run_dir.exists():
+            shutil.rmtree(run_dir)  # started but never checkpointed: nothing to keep
+        settings = spec_obj.train_settings()
+        updates = settings.pop("updates")
+        if status == "partial":
+            spacerl.train(run_dir=run_dir, resume=True, updates=updates, progress=False, on_update=lock.refresh)
+        else:
+            spacerl.train(spec_obj.task, run_dir=run_dir, updates=updates, progress=False,
+                          torch_threads=torch_threads, on_update=lock.refresh, **settings)
+        return {"run_id": spec_obj.run_id, "status": "resumed" if status == "partial" else "ran",
+                "seconds": time.time() - start}
+    finally:
+        lock.release()
 
 
 def threads_per_run(workers: int) -> int:
