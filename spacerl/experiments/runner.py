@@ -140,16 +140,29 @@ def _progress(total: int, already: int, desc: str):
     return tqdm(total=total, initial=already, desc=desc, unit="run", dynamic_ncols=True)
 
 
+def _pending(specs: Sequence[RunSpec], out_dir: Path) -> tuple[list[RunSpec], list[dict]]:
+    """The runs still to do, and the results of those already finished."""
+    todo = [s for s in specs if run_status(out_dir / RUNS / s.run_id, s.updates) != "done"]
+    skipped = [{"run_id": s.run_id, "status": "skipped", "seconds": 0.0} for s in specs if s not in todo]
+    return todo, skipped
+
+
+def _finished(result: dict, results: list, bar, on_done) -> None:
+    results.append(result)
+    bar.update(1)
+    if on_done:
+        on_done(result)
+
+
 def run_local(specs: Sequence[RunSpec], out_dir: Path, workers: int | None = None,
               on_done: Callable[[dict], None] | None = None, desc: str = "runs") -> list[dict]:
     """Every run on a pool of ``workers`` processes (default: one per core)."""
     import multiprocessing as mp
 
-    todo = [s for s in specs if run_status(out_dir / RUNS / s.run_id, s.updates) != "done"]
-    results = [{"run_id": s.run_id, "status": "skipped", "seconds": 0.0} for s in specs if s not in todo]
+    todo, results = _pending(specs, out_dir)
     workers = workers or os.cpu_count() or 1
     threads = threads_per_run(workers)
-    bar = _progress(len(specs), len(specs) - len(todo), desc)
+    bar = _progress(len(specs), len(results), desc)
     try:
         if todo:
             with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=mp.get_context("spawn")) as pool:
@@ -157,11 +170,7 @@ def run_local(specs: Sequence[RunSpec], out_dir: Path, workers: int | None = Non
                 while pending:
                     finished, pending = wait(pending, return_when=FIRST_COMPLETED)
                     for fut in finished:
-                        res = fut.result()
-                        results.append(res)
-                        bar.update(1)
-                        if on_done:
-                            on_done(res)
+                        _finished(fut.result(), results, bar, on_done)
     finally:
         bar.close()
     return results
@@ -175,8 +184,7 @@ def run_ray(specs: Sequence[RunSpec], out_dir: Path, address: str | None = None,
     except ImportError:
         raise SpaceRLError("the ray executor needs Ray: pip install 'spacerl[ray]'") from None
 
-    todo = [s for s in specs if run_status(out_dir / RUNS / s.run_id, s.updates) != "done"]
-    results = [{"run_id": s.run_id, "status": "skipped", "seconds": 0.0} for s in specs if s not in todo]
+    todo, results = _pending(specs, out_dir)
     started_here = not ray.is_initialized()
     if started_here:
         kwargs = dict(address=address) if address else dict(num_cpus=workers or os.cpu_count())
@@ -185,17 +193,13 @@ def run_ray(specs: Sequence[RunSpec], out_dir: Path, address: str | None = None,
         except (ConnectionError, RuntimeError, ValueError) as exc:
             raise SpaceRLError(f"cannot start or reach Ray{' at ' + address if address else ''}: {exc}") from None
     remote = ray.remote(num_cpus=1)(execute_run)
-    bar = _progress(len(specs), len(specs) - len(todo), desc)
+    bar = _progress(len(specs), len(results), desc)
     try:
         pending = [remote.remote(asdict(s), str(out_dir.resolve())) for s in todo]
         while pending:
             finished, pending = ray.wait(pending, num_returns=1)
             for ref in finished:
-                res = ray.get(ref)
-                results.append(res)
-                bar.update(1)
-                if on_done:
-                    on_done(res)
+                _finished(ray.get(ref), results, bar, on_done)
     finally:
         bar.close()
         if started_here:
