@@ -81,7 +81,7 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
                         "repeat (or separate by commas) for several baselines: the nearest is used")
     p.add_argument("--updates", type=_positive_int, help="policy updates in all (default: Table 1)")
     p.add_argument("--batch-size", type=_positive_int, help="samples per update (default: Table 1)")
-    p.add_argument("--seed", type=_seed)
+    p.add_argument("--seed", type=_seed, help="random seed (default 0); the same seed on the same machine gives the same run")
     p.add_argument("--projection", choices=("kl", "l2"), help="KL or 2-norm projections (default: Table 1)")
     p.add_argument("--order", choices=("paper", "sequential", "alternating"),
                    help="SPACE's projection order: Eq. 10 (paper), exact chain, or Theorem 5.1's")
