@@ -86,18 +86,24 @@ def fig10(out):
             continue
         print(f"### {task}\n")
         summary_table(rows, task)
-        # cumulative cost (mean over seeds) when the mean reward curve first reaches a level that
-        # every method reaches: the lowest of the methods' best mean rewards
+        # cumulative cost (mean over seeds) when the mean reward curve first reaches a level:
+        # (a) one that every method reaches (the lowest of the methods' best mean J_R), and
+        # (b) 90 % of SPACE's final mean J_R (a level some methods may never reach)
         curves = {m: (mean_curve(out, rs, "return_discounted"), mean_curve(out, rs, "cumulative_cost"))
                   for m, rs in groups.items()}
-        level = min(max(c[0]) for c in curves.values())
-        cells = []
-        for m, (jr, cum) in curves.items():
-            first = next(i for i, v in enumerate(jr) if v >= level)
-            cells.append([m, first + 1, f"{cum[first]:.4g}"])
-        print(f"Cumulative cost when the mean J_R first reaches {level:.3g} (the lowest best mean J_R of all "
-              "methods):\n")
-        table(cells, ["method", "update", "cumulative cost"])
+        space = next((m for m in curves if m.startswith("SPACE")), None)
+        levels = [("the lowest best mean J_R of all methods", min(max(c[0]) for c in curves.values()))]
+        if space:
+            final = statistics.mean(curves[space][0][-5:])
+            levels.append(("90 % of SPACE's final mean J_R", 0.9 * final))
+        for what, level in levels:
+            cells = []
+            for m, (jr, cum) in curves.items():
+                first = next((i for i, v in enumerate(jr) if v >= level), None)
+                cells.append([m, "never" if first is None else first + 1,
+                              "–" if first is None else f"{cum[first]:.4g}"])
+            print(f"Cumulative cost when the mean J_R curve first reaches {level:.3g} ({what}):\n")
+            table(cells, ["method", "update", "cumulative cost"])
 
 
 def simple(out, fig, title):

@@ -103,6 +103,9 @@ class SerialVecEnv(VecEnv):
         self.action_space = first.action_space
         spec = getattr(first, "spec", None)
         self.horizon = getattr(spec, "max_episode_steps", None) if spec is not None else None
+        box = isinstance(self.action_space, gym.spaces.Box)
+        self._low = self.action_space.low if box else None
+        self._high = self.action_space.high if box else None
 
     @staticmethod
     def _flat(obs) -> np.ndarray:
@@ -125,6 +128,8 @@ class SerialVecEnv(VecEnv):
         cost = np.zeros(n)
         terminated = np.zeros(n, dtype=bool)
         truncated = np.zeros(n, dtype=bool)
+        if self._low is not None:  # Box actions: clip the Gaussian sample to the bounds (as SB3 does)
+            actions = np.clip(actions, self._low, self._high)
         for i, env in enumerate(self.envs):
             o, r, c, te, tr, _ = split_step_result(env.step(actions[i]))
             reward[i], cost[i], terminated[i], truncated[i] = r, c, te, tr
