@@ -2,7 +2,7 @@
 
 Usage: python scripts/claims.py results/quick > results/quick/claims.md
 
-Reads OUT/<figure>/summary.csv and the runs' progress.csv; prints markdown tables. "final"
+Reads OUT/summary.csv and the runs' progress.csv; prints markdown tables. "final"
 values are means over the last 5 updates of a run (as in summary.csv), then mean ± std over
 seeds.
 """
@@ -20,11 +20,11 @@ TASKS = ("PointCircle", "PointGather")
 
 
 def load(out: Path, fig: str) -> list[dict]:
-    path = out / fig / "summary.csv"
+    path = out / "summary.csv"
     if not path.is_file():
         return []
     with open(path, newline="") as f:
-        return list(csv.DictReader(f))
+        return [r for r in csv.DictReader(f) if r["experiment"] == fig]
 
 
 def by_method(rows, task):
@@ -146,7 +146,7 @@ def simple(out, fig, title):
 
 
 def table2(out):
-    path = out / "table2" / "table2.md"
+    path = out / "table2.md"
     if path.is_file():
         print("## Table 2: seconds per policy update\n")
         print(path.read_text())

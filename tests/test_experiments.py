@@ -61,12 +61,12 @@ def read_summary(path):
 def test_local_executor_tiny_grid_and_rerun_skips(tmp_path, capsys):
     out = tmp_path / "exp"
     assert main(["experiment", "fig13", "--tasks", "PointCircle", *TINY, "--out", str(out), "--workers", "2"]) == 0
-    rows = read_summary(out / "fig13" / "summary.csv")
+    rows = read_summary(out / "summary.csv")
     assert list(rows[0]) == SUMMARY_COLUMNS
     assert len(rows) == 4 * 2 and {r["method"] for r in rows} == {"SPACE (π_B^cost)", "d-CPO", "d-PCPO", "pre-training"}
     assert all(r["updates"] == "2" for r in rows)
-    assert (out / "fig13" / "fig13_PointCircle.png").stat().st_size > 0
-    assert (out / "fig13" / "command.txt").is_file()
+    assert (out / "fig13_PointCircle.png").stat().st_size > 0
+    assert "fig13" in (out / "commands.txt").read_text()
     stamps = {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/progress.csv")}
     assert len(stamps) == 8
     # a finished command re-run skips every run
@@ -75,7 +75,7 @@ def test_local_executor_tiny_grid_and_rerun_skips(tmp_path, capsys):
     # more updates: the same runs are resumed, not restarted
     assert main(["experiment", "fig13", "--tasks", "PointCircle", "--updates", "3", "--batch-size", "500",
                  "--seeds", "2", "--out", str(out)]) == 0
-    rows3 = read_summary(out / "fig13" / "summary.csv")
+    rows3 = read_summary(out / "summary.csv")
     assert all(r["updates"] == "3" for r in rows3)
     assert len(list((out / "runs").iterdir())) == 8
 
@@ -84,11 +84,13 @@ def test_table2_and_fig10_outputs(tmp_path):
     out = tmp_path / "t2"
     assert main(["experiment", "table2", "--tasks", "PointGather", "--updates", "1", "--batch-size", "300",
                  "--seeds", "1", "--out", str(out)]) == 0
-    md = (out / "table2" / "table2.md").read_text()
+    md = (out / "table2.md").read_text()
     assert "| PointGather | space |" in md and "25.2" in md  # next to the paper's seconds
     assert main(["experiment", "fig10", "--tasks", "PointGather", "--updates", "1", "--batch-size", "300",
                  "--seeds", "1", "--out", str(out)]) == 0
-    assert (out / "fig10" / "fig10_PointGather.png").stat().st_size > 0
+    assert (out / "fig10_PointGather.png").stat().st_size > 0
+    # one summary holds both experiments' rows
+    assert {r["experiment"] for r in read_summary(out / "summary.csv")} == {"fig10", "table2"}
 
 
 def test_ray_executor_tiny_grid(tmp_path):
@@ -96,7 +98,7 @@ def test_ray_executor_tiny_grid(tmp_path):
     out = tmp_path / "ray"
     assert main(["experiment", "fig14", "--tasks", "PointGather", "--updates", "2", "--batch-size", "300",
                  "--seeds", "1", "--out", str(out), "--executor", "ray", "--workers", "2"]) == 0
-    rows = read_summary(out / "fig14" / "summary.csv")
+    rows = read_summary(out / "summary.csv")
     assert len(rows) == 2 and {r["method"] for r in rows} == {"SPACE, KL projection", "SPACE, 2-norm projection"}
     # the local executor sees the Ray-made runs as finished
     stamps = {p: p.stat().st_mtime_ns for p in (out / "runs").glob("*/progress.csv")}

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import shlex
-import sys
 from pathlib import Path
 
 from spacerl.errors import SpaceRLError
@@ -54,6 +53,23 @@ def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, bud
     return {n: write_outputs(n, specs, out, command) for n, specs in grids.items()}
 
 
+def command_line(args) -> str:
+    """The command that reproduces this experiment (every option that changes its runs)."""
+    parts = ["spacerl", "experiment", args.name, "--tasks", args.tasks, "--seeds", str(args.seeds)]
+    if args.first_seed:
+        parts += ["--first-seed", str(args.first_seed)]
+    parts += ["--budget", args.budget]
+    for flag, value in (("--updates", args.updates), ("--batch-size", args.batch_size)):
+        if value is not None:
+            parts += [flag, str(value)]
+    parts += ["--out", str(args.out)]
+    if args.executor != "local":
+        parts += ["--executor", args.executor]
+    if args.workers:
+        parts += ["--workers", str(args.workers)]
+    return " ".join(shlex.quote(p) for p in parts)
+
+
 def cmd_experiment(args) -> int:
     from spacerl.cli import _check_output
 
@@ -69,7 +85,7 @@ def cmd_experiment(args) -> int:
             print(f"{s.run_id}: {s.label}, {s.updates} updates of {s.settings['batch_size']:,} samples")
         print(f"{len(specs)} runs")
         return 0
-    command = "spacerl " + " ".join(shlex.quote(a) for a in sys.argv[1:]) if sys.argv[1:2] == ["experiment"] else ""
+    command = command_line(args)
     written = run_experiment(args.name, tasks, args.seeds, args.out, args.budget, args.updates, args.batch_size,
                              args.executor, args.ray_address, args.workers, command=command,
                              first_seed=args.first_seed)

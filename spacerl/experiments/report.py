@@ -9,7 +9,7 @@ from pathlib import Path
 from typing import Sequence
 
 from spacerl.config import TABLE1
-from spacerl.experiments.grids import RunSpec
+from spacerl.experiments.grids import EXPERIMENTS, RunSpec
 from spacerl.experiments.runner import RUNS
 from spacerl.io import atomic_write_csv, atomic_write_text
 from spacerl.plotting import plot_learning_curves, plot_reward_vs_cumulative_cost, read_run
@@ -65,16 +65,46 @@ def summarise(specs: Sequence[RunSpec], out_dir: Path) -> list[dict]:
     return rows
 
 
+SUMMARY = "summary.csv"
+COMMANDS = "commands.txt"
+
+
+def _merge_summary(path: Path, name: str, rows: list[dict]) -> list[dict]:
+    """The rows of every experiment already in ``path`` but ``name``, then ``name``'s, in
+    the order of :data:`EXPERIMENTS`."""
+    from spacerl.io import read_csv
+
+    old = []
+    if path.is_file():
+        try:
+            old = [r for r in read_csv(path) if r.get("experiment") != name]
+        except (OSError, UnicodeDecodeError, ValueError):
+            old = []  # a damaged summary is rebuilt from the runs of the experiments run from now on
+    order = {n: i for i, n in enumerate(EXPERIMENTS)}
+    return sorted(old + rows, key=lambda r: order.get(r.get("experiment"), len(order)))
+
+
+def _merge_commands(path: Path, name: str, command: str) -> str:
+    lines = path.read_text().splitlines() if path.is_file() else []
+    keep = [ln for ln in lines if ln.split()[2:3] != [name]]
+    if command:
+        keep.append(command)
+    order = {n: i for i, n in enumerate(EXPERIMENTS)}
+    keep.sort(key=lambda ln: order.get((ln.split()[2:3] or [""])[0], len(order)))
+    return "\n".join(keep) + "\n"
+
+
 def write_outputs(name: str, specs: Sequence[RunSpec], out_dir: Path, command: str) -> list[Path]:
-    """summary.csv, figures (one per task) or table2.md, and the command, under ``out_dir/name``."""
-    fig_dir = out_dir / name
-    fig_dir.mkdir(parents=True, exist_ok=True)
+    """Into ``out_dir``: ``summary.csv`` (this experiment's rows replace its earlier ones; the
+    other experiments' stay), the figure per task as ``<name>_<task>.png`` (or ``table2.md``),
+    and the command in ``commands.txt``."""
+    out_dir.mkdir(parents=True, exist_ok=True)
     rows = summarise(specs, out_dir)
-    atomic_write_csv(fig_dir / "summary.csv", SUMMARY_COLUMNS, rows)
-    atomic_write_text(fig_dir / "command.txt", command + "\n")
-    written = [fig_dir / "summary.csv"]
+    atomic_write_csv(out_dir / SUMMARY, SUMMARY_COLUMNS, _merge_summary(out_dir / SUMMARY, name, rows))
+    atomic_write_text(out_dir / COMMANDS, _merge_commands(out_dir / COMMANDS, name, command))
+    written = [out_dir / SUMMARY]
     if name == "table2":
-        path = fig_dir / "table2.md"
+        path = out_dir / "table2.md"
         atomic_write_text(path, table2_markdown(rows))
         return written + [path]
     for task in OrderedDict.fromkeys(s.task for s in specs):
@@ -82,11 +112,11 @@ def write_outputs(name: str, specs: Sequence[RunSpec], out_dir: Path, command: s
                 if s.task == task and (out_dir / RUNS / s.run_id / "progress.csv").is_file()}
         if not runs:
             continue
-        path = fig_dir / f"{name}_{task}.png"
+        path = out_dir / f"{name}_{task}.png"
         title = f"{name}: {task}"
         if name == "fig10":
             plot_reward_vs_cumulative_cost(runs, path, title=title)
-            curves = fig_dir / f"{name}_{task}_curves.png"
+            curves = out_dir / f"{name}_{task}_curves.png"
             plot_learning_curves(runs, curves, title=title)
             written.append(curves)
         else:
