@@ -6,8 +6,9 @@ Pure functions, no environment and no network. Notation of SPEC §2 (the paper's
 * ``g``  ascent direction of the reward surrogate (∇J_R),
 * ``a``, ``b``  divergence constraint aᵀΔθ + b ≤ 0, with b = J_D(π^k) − h_D^k,
 * ``c``, ``d``  cost constraint cᵀΔθ + d ≤ 0, with d = J_C(π^k) − h_C,
-* ``F``  Fisher information of π^k: a square matrix (numpy array or torch tensor, solved
-  exactly by Cholesky) or a callable v ↦ F·v (solved by conjugate gradient),
+* ``F``  Fisher information of π^k: a square matrix (numpy array, scipy sparse matrix or torch
+  tensor, solved exactly by Cholesky) or a callable v ↦ F·v such as a function or a scipy
+  ``LinearOperator`` (solved by conjugate gradient),
 * ``delta``  trust-region size: ½ Δθᵀ F Δθ ≤ δ,
 * ``projection``  ``"kl"`` projects in the metric L = F, ``"l2"`` in L = I.
 
@@ -141,6 +142,10 @@ class _Problem:
 
     # solving ---------------------------------------------------------------------------
     def _setup_matrix(self, F):
+        import scipy.sparse
+
+        if scipy.sparse.issparse(F):
+            F = F.toarray()
         if self.is_torch:
             M = torch.as_tensor(F).to(device=self.device, dtype=torch.float64)
         else:

@@ -484,3 +484,13 @@ def test_singular_callable_fisher_is_not_positive_definite():
     singular = np.diag([1.0, 1.0, 0.0])
     with pytest.raises(NotPositiveDefiniteError):
         trpo_step(np.array([1.0, 0.5, 0.2]), lambda v: singular @ v, 0.01)
+
+
+def test_scipy_sparse_matrix_and_linear_operator():
+    import scipy.sparse
+    from scipy.sparse.linalg import aslinearoperator
+
+    rng, F, g, a, c = problem(15)
+    ref = space_step(g, F, 0.01, a, 0.1, c, 0.1)
+    assert rel_err(space_step(g, scipy.sparse.csr_matrix(F), 0.01, a, 0.1, c, 0.1), ref) < RTOL_EXACT
+    assert rel_err(space_step(g, aslinearoperator(F), 0.01, a, 0.1, c, 0.1), ref) < RTOL_EXACT
