@@ -11,7 +11,6 @@ import time
 import gymnasium as gym
 import numpy as np
 import pytest
-import torch
 
 import spacerl
 from spacerl.baselines import HeuristicBaseline

@@ -194,7 +194,6 @@ def test_space_alternating_order_follows_theorem_5_1():
     # θ^k inside the cost set (d ≤ 0) but outside the divergence region (b > 0):
     # cost projection first, divergence last.
     b, d = 0.05, -0.001
-    assert c @ x1 + d > 0 or True
     x, info = space_step(g, F, delta, a, b, c, d, order="alternating", return_info=True)
     expect = closed_projection(closed_projection(x1, c, d, L), a, b, L)
     assert info.order == ("c", "a")
