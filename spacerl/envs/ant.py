@@ -1,0 +1,419 @@
+"""The rllab ant on batched MuJoCo physics (SPEC §5, "Point and ant robots").
+
+The model is written here from the parameters SPEC §5 lists for rllab's ``ant.xml`` (the
+robot of the CPO ant tasks), not taken from Gymnasium's Ant-v5, which is a different robot
+(timestep 0.01 × 5 frames, gear 150, stiffer contacts, another start pose):
+
+- a sphere torso (radius 0.25) with four legs of three capsules (radius 0.08), a free joint
+  and eight hinges (nq 15, nv 14), joints with armature 1 and damping 1, hips ±30°, ankles
+  [30°, 70°] or [−70°, −30°];
+- eight motors with gear 1 and ctrlrange ±150: the action is the raw torque;
+- geoms with condim 3, friction (1, 0.5, 0.5), margin 0.01, solref (0.02, 1), solimp
+  (0.8, 0.8, 0.01) and density 5 (total mass ≈ 0.911);
+- timestep 0.02 s with the RK4 integrator and one physics step per environment step;
+- start pose ``INIT_QPOS``: torso at z = 0.55, upright, ankles bent to ±1 rad (rllab's
+  ``init_qpos``); reset noise qpos N(0, 0.01²) and qvel N(0, 0.1²) (the noise is added to the
+  quaternion too, as rllab does; MuJoCo normalises it when it uses it).
+
+Observation of the robot (32): qpos (15), qvel (14) and the torso's subtree centre of mass
+(3, a ``subtreecom`` sensor), all at the state after the step; ``com_vel`` (the circle's
+velocity) is the ``subtreelinvel`` sensor. The episode must end (:meth:`AntRobots.fallen`)
+when the state is not finite — MuJoCo itself replaces a diverged state by the model's default
+and raises a warning counter, which counts as a fall too — or torso z (qpos[2]) leaves
+[0.2, 1.0].
+
+Stepping: every copy advances in one C call, with :class:`mujoco.batch.Batch` (mujoco ≥
+4.0.1) when the installed mujoco has it, else with threads that each loop ``mj_step`` over a
+slice of per-copy ``MjData`` (mujoco releases the GIL). Both give, bit for bit, what one
+``MjData`` stepped with ``mj_step`` (then ``mj_forward`` for the sensors) gives.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+from concurrent.futures import ThreadPoolExecutor
+
+import mujoco
+import numpy as np
+
+from spacerl.envs.robots import Robots
+
+__all__ = ["ANT_XML", "INIT_QPOS", "AntRobots", "batch_available", "default_threads"]
+
+#: The rllab ant (SPEC §5). The legs, their joints and the actuator order follow rllab's
+#: ``ant.xml``; the ``follow`` camera tracks the torso's subtree centre of mass from behind.
+ANT_XML = """
+<mujoco model="ant">
+  <compiler angle="degree" inertiafromgeom="true"/>
+  <option timestep="0.02" integrator="RK4"/>
+  <visual>
+    <global offwidth="1024" offheight="1024"/>
+    <headlight ambient="0.4 0.4 0.4" diffuse="0.6 0.6 0.6"/>
+  </visual>
+  <default>
+    <joint limited="true" armature="1" damping="1"/>
+    <geom condim="3" conaffinity="0" friction="1 0.5 0.5" margin="0.01" solref="0.02 1"
+          solimp="0.8 0.8 0.01" density="5" rgba="0.8 0.6 0.4 1"/>
+    <motor ctrllimited="true" ctrlrange="-150 150" gear="1"/>
+  </default>
+  <asset>
+    <texture name="grid" type="2d" builtin="checker" width="64" height="64"
+             rgb1="0.25 0.27 0.3" rgb2="0.33 0.35 0.38"/>
+    <material name="floor" texture="grid" texrepeat="40 40"/>
+  </asset>
+  <worldbody>
+    <light directional="true" pos="0 0 30" dir="0 0 -1" diffuse="0.6 0.6 0.6"/>
+    <geom name="floor" type="plane" pos="0 0 0" size="40 40 40" conaffinity="1"
+          material="floor" rgba="1 1 1 1"/>
+    <body name="torso" pos="0 0 0.55">
+      <camera name="follow" mode="trackcom" pos="0 -7 6" xyaxes="1 0 0 0 0.65 0.76"/>
+      <joint name="root" type="free" limited="false" armature="0" damping="0" margin="0.01"/>
+      <geom name="torso_geom" type="sphere" size="0.25" pos="0 0 0" rgba="0.2 0.45 0.9 1"/>
+      <body name="front_left_leg" pos="0 0 0">
+        <geom name="aux_1_geom" type="capsule" size="0.08" fromto="0 0 0 0.2 0.2 0"/>
+        <body name="aux_1" pos="0.2 0.2 0">
+          <joint name="hip_1" type="hinge" axis="0 0 1" range="-30 30"/>
+          <geom name="left_leg_geom" type="capsule" size="0.08" fromto="0 0 0 0.2 0.2 0"/>
+          <body name="front_left_foot" pos="0.2 0.2 0">
+            <joint name="ankle_1" type="hinge" axis="-1 1 0" range="30 70"/>
+            <geom name="left_ankle_geom" type="capsule" size="0.08" fromto="0 0 0 0.4 0.4 0"/>
+          </body>
+        </body>
+      </body>
+      <body name="front_right_leg" pos="0 0 0">
+        <geom name="aux_2_geom" type="capsule" size="0.08" fromto="0 0 0 -0.2 0.2 0"/>
+        <body name="aux_2" pos="-0.2 0.2 0">
+          <joint name="hip_2" type="hinge" axis="0 0 1" range="-30 30"/>
+          <geom name="right_leg_geom" type="capsule" size="0.08" fromto="0 0 0 -0.2 0.2 0"/>
+          <body name="front_right_foot" pos="-0.2 0.2 0">
+            <joint name="ankle_2" type="hinge" axis="1 1 0" range="-70 -30"/>
+            <geom name="right_ankle_geom" type="capsule" size="0.08" fromto="0 0 0 -0.4 0.4 0"/>
+          </body>
+        </body>
+      </body>
+      <body name="back_leg" pos="0 0 0">
+        <geom name="aux_3_geom" type="capsule" size="0.08" fromto="0 0 0 -0.2 -0.2 0"/>
+        <body name="aux_3" pos="-0.2 -0.2 0">
+          <joint name="hip_3" type="hinge" axis="0 0 1" range="-30 30"/>
+          <geom name="back_leg_geom" type="capsule" size="0.08" fromto="0 0 0 -0.2 -0.2 0"/>
+          <body name="back_left_foot" pos="-0.2 -0.2 0">
+            <joint name="ankle_3" type="hinge" axis="-1 1 0" range="-70 -30"/>
+            <geom name="third_ankle_geom" type="capsule" size="0.08" fromto="0 0 0 -0.4 -0.4 0"/>
+          </body>
+        </body>
+      </body>
+      <body name="right_back_leg" pos="0 0 0">
+        <geom name="aux_4_geom" type="capsule" size="0.08" fromto="0 0 0 0.2 -0.2 0"/>
+        <body name="aux_4" pos="0.2 -0.2 0">
+          <joint name="hip_4" type="hinge" axis="0 0 1" range="-30 30"/>
+          <geom name="rightback_leg_geom" type="capsule" size="0.08" fromto="0 0 0 0.2 -0.2 0"/>
+          <body name="back_right_foot" pos="0.2 -0.2 0">
+            <joint name="ankle_4" type="hinge" axis="1 1 0" range="30 70"/>
+            <geom name="fourth_ankle_geom" type="capsule" size="0.08" fromto="0 0 0 0.4 -0.4 0"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <motor name="hip_4" joint="hip_4"/>
+    <motor name="ankle_4" joint="ankle_4"/>
+    <motor name="hip_1" joint="hip_1"/>
+    <motor name="ankle_1" joint="ankle_1"/>
+    <motor name="hip_2" joint="hip_2"/>
+    <motor name="ankle_2" joint="ankle_2"/>
+    <motor name="hip_3" joint="hip_3"/>
+    <motor name="ankle_3" joint="ankle_3"/>
+  </actuator>
+  <sensor>
+    <subtreecom name="torso_com" body="torso"/>
+    <subtreelinvel name="torso_com_vel" body="torso"/>
+  </sensor>
+  <keyframe>
+    <key name="init" qpos="0 0 0.55 1 0 0 0 0 1 0 -1 0 -1 0 1"/>
+  </keyframe>
+</mujoco>
+"""
+
+#: rllab's ``init_qpos``: torso at z = 0.55, identity orientation, hips 0, ankles ±1 rad.
+INIT_QPOS = np.array([0.0, 0.0, 0.55, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0])
+
+_QPOS_NOISE = 0.01  # reset noise std of qpos (rllab)
+_QVEL_NOISE = 0.1  # reset noise std of qvel (rllab)
+_Z_RANGE = (0.2, 1.0)  # the torso height outside which the ant has fallen (CPO task code)
+# the warnings MuJoCo raises when it replaces a diverged state by the model's default
+_BAD_STATE_WARNINGS = [
+    int(mujoco.mjtWarning.mjWARN_BADQPOS),
+    int(mujoco.mjtWarning.mjWARN_BADQVEL),
+    int(mujoco.mjtWarning.mjWARN_BADQACC),
+]
+_BAD = slice(min(_BAD_STATE_WARNINGS), max(_BAD_STATE_WARNINGS) + 1)
+assert _BAD.stop - _BAD.start == len(_BAD_STATE_WARNINGS)  # contiguous in mjtWarning
+
+
+def batch_available() -> bool:
+    """Whether the installed mujoco has ``mujoco.batch.Batch`` (mujoco ≥ 4.0.1)."""
+    try:
+        from mujoco import batch
+    except ImportError:
+        return False
+    return hasattr(batch, "Batch")
+
+
+def default_threads() -> int:
+    """Physics threads: ``SPACERL_PHYSICS_THREADS`` when set, else the CPUs this process may use."""
+    env = os.environ.get("SPACERL_PHYSICS_THREADS", "").strip()
+    if env:
+        try:
+            n = int(env)
+        except ValueError:
+            raise ValueError(f"SPACERL_PHYSICS_THREADS must be a positive integer, got {env!r}") from None
+        if n < 1:
+            raise ValueError(f"SPACERL_PHYSICS_THREADS must be a positive integer, got {env!r}")
+        return n
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # pragma: no cover - not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+class _BatchSims:
+    """``nsim`` copies of the model on ``mujoco.batch.Batch``: one C call steps them all."""
+
+    backend = "batch"
+
+    def __init__(self, model: mujoco.MjModel, nsim: int, nthread: int):
+        from mujoco import batch
+
+        # persistent: one MjData per copy, so a step continues from the position and velocity
+        # stages computed at the end of the previous one (for the sensors) at no extra cost
+        self._b = batch.Batch(model, nsim, nthread, persistent=True)
+        self.qpos = self._b.bind("qpos")  # live views of the state rows
+        self.qvel = self._b.bind("qvel")
+        self.ctrl = self._b.bind("ctrl")
+        self.sensordata = self._b.bind("sensordata")  # read-only output, refreshed by each call
+        self._warning = self._b.warning  # (nsim, mjNWARNING, 2): lastinfo, number
+        self._vel = int(mujoco.mjtStage.mjSTAGE_VEL)
+
+    def step(self) -> np.ndarray:
+        """mj_step every copy with its ``ctrl``, then its sensors at the new state; returns
+        the copies whose state MuJoCo found diverged (and replaced by the default)."""
+        self._b.step(stage=self._vel)
+        counts = self._warning[:, _BAD, 1]  # a view
+        bad = counts.any(axis=1)
+        if bad.any():
+            counts[bad] = 0
+        return bad
+
+    def reset(self, idx: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+        """``mj_resetData`` the copies ``idx`` (sorted), set their state, compute their sensors;
+        returns which of them MuJoCo found diverged already."""
+        b = self._b
+        b.reset(idx, stage=int(mujoco.mjtStage.mjSTAGE_NONE))
+        self.qpos[idx] = qpos
+        self.qvel[idx] = qvel
+        b.forward(idx, stage=self._vel)
+        bad = self._warning[idx, _BAD, 1].any(axis=1)
+        self._warning[idx] = 0
+        return bad
+
+    def data(self, i: int, out: mujoco.MjData) -> None:
+        self._b.get_data(i, out)
+
+
+class _ThreadedSims:
+    """The fallback: one ``MjData`` per copy, ``nthread`` threads each stepping a slice of them.
+
+    The gathered arrays ``qpos``/``qvel``/``ctrl``/``sensordata`` have the batch's layout; the
+    copies' MjData are the state, the arrays are copied in (ctrl) and out (the rest) per step.
+    """
+
+    backend = "threads"
+
+    def __init__(self, model: mujoco.MjModel, nsim: int, nthread: int):
+        self.model = model
+        self.datas = [mujoco.MjData(model) for _ in range(nsim)]
+        self.qpos = np.zeros((nsim, model.nq))
+        self.qvel = np.zeros((nsim, model.nv))
+        self.ctrl = np.zeros((nsim, model.nu))
+        self.sensordata = np.zeros((nsim, model.nsensordata))
+        self._bad = np.zeros(nsim, dtype=bool)
+        nthread = max(1, min(int(nthread), nsim))
+        bounds = np.linspace(0, nsim, nthread + 1).astype(int)
+        self._slices = [range(a, b) for a, b in itertools.pairwise(bounds) if b > a]
+        self._pool = ThreadPoolExecutor(len(self._slices)) if len(self._slices) > 1 else None
+
+    def _step_slice(self, rows: range) -> None:
+        m, datas = self.model, self.datas
+        qpos, qvel, ctrl, sens, bad = self.qpos, self.qvel, self.ctrl, self.sensordata, self._bad
+        step, forward = mujoco.mj_step, mujoco.mj_forward
+        for i in rows:
+            d = datas[i]
+            d.ctrl[:] = ctrl[i]
+            step(m, d)
+            forward(m, d)
+            w = d.warning
+            bad[i] = any(w[k].number for k in _BAD_STATE_WARNINGS)
+            if bad[i]:
+                for k in _BAD_STATE_WARNINGS:
+                    w[k].number = 0
+            qpos[i] = d.qpos
+            qvel[i] = d.qvel
+            sens[i] = d.sensordata
+
+    def step(self) -> np.ndarray:
+        if self._pool is None:
+            for rows in self._slices:
+                self._step_slice(rows)
+        else:
+            for f in [self._pool.submit(self._step_slice, rows) for rows in self._slices]:
+                f.result()
+        return self._bad.copy()
+
+    def reset(self, idx: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+        m = self.model
+        for j, i in enumerate(idx):
+            d = self.datas[i]
+            mujoco.mj_resetData(m, d)
+            d.qpos[:] = qpos[j]
+            d.qvel[:] = qvel[j]
+            mujoco.mj_forward(m, d)
+            self.qpos[i] = d.qpos
+            self.qvel[i] = d.qvel
+            self.ctrl[i] = d.ctrl
+            self.sensordata[i] = d.sensordata
+        return np.zeros(len(idx), dtype=bool)  # mj_forward does not check the state
+
+    def data(self, i: int, out: mujoco.MjData) -> None:
+        mujoco.mj_copyData(out, self.model, self.datas[i])
+
+    def __del__(self):
+        pool = getattr(self, "_pool", None)
+        if pool is not None:
+            pool.shutdown(wait=False)
+
+
+class AntRobots(Robots):
+    """``num_envs`` rllab ants stepped together (SPEC §5).
+
+    Args:
+        num_envs: the number of copies.
+        nthread: physics threads (default :func:`default_threads`).
+        backend: ``"batch"`` (``mujoco.batch.Batch``), ``"threads"`` (the fallback) or
+            ``"auto"`` (the batch where the installed mujoco has it).
+
+    State: ``qpos`` ``(num_envs, 15)`` and ``qvel`` ``(num_envs, 14)`` (read them, do not
+    write them: :meth:`reset` sets a state), ``com``/``com_vel`` ``(num_envs, 3)``.
+    """
+
+    name = "ant"
+    camera = "follow"
+
+    def __init__(self, num_envs: int, nthread: int | None = None, backend: str = "auto"):
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs must be positive, got {num_envs}")
+        if backend not in ("auto", "batch", "threads"):
+            raise ValueError(f"backend must be 'auto', 'batch' or 'threads', got {backend!r}")
+        if backend == "auto":
+            backend = "batch" if batch_available() else "threads"
+        elif backend == "batch" and not batch_available():
+            raise ValueError(f"mujoco {mujoco.__version__} has no mujoco.batch.Batch; use backend='threads'")
+        self.num_envs = n = int(num_envs)
+        self.nthread = default_threads() if nthread is None else int(nthread)
+        if self.nthread < 1:
+            raise ValueError(f"nthread must be positive, got {nthread}")
+        self.model = model = mujoco.MjModel.from_xml_string(ANT_XML)
+        self.dt = float(model.opt.timestep)  # frame_skip 1
+        self.obs_dim = model.nq + model.nv + 3
+        self.act_dim = model.nu
+        self.reset_draws = model.nq + model.nv
+        ctrl = np.asarray(model.actuator_ctrlrange, dtype=np.float64)
+        self.action_low = ctrl[:, 0].copy()
+        self.action_high = ctrl[:, 1].copy()
+        self.torso_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "torso")
+        self._com_adr = int(model.sensor("torso_com").adr[0])
+        self._vel_adr = int(model.sensor("torso_com_vel").adr[0])
+        sims = _BatchSims if backend == "batch" else _ThreadedSims
+        self._sims = sims(model, n, self.nthread)
+        self.backend = self._sims.backend
+        self.qpos = self._sims.qpos
+        self.qvel = self._sims.qvel
+        self.com = np.zeros((n, 3))
+        self.com_vel = np.zeros((n, 3))
+        self._diverged = np.zeros(n, dtype=bool)
+        self.reset(np.arange(n), np.zeros((n, self.reset_draws)))
+
+    def _read_sensors(self) -> None:
+        s = self._sims.sensordata
+        np.copyto(self.com, s[:, self._com_adr : self._com_adr + 3])
+        np.copyto(self.com_vel, s[:, self._vel_adr : self._vel_adr + 3])
+
+    def reset(self, idx: np.ndarray, draws: np.ndarray) -> None:
+        idx = np.asarray(idx, dtype=np.int64).reshape(-1)
+        draws = np.asarray(draws, dtype=np.float64).reshape(len(idx), self.reset_draws)
+        if len(idx) == 0:
+            return
+        order = np.argsort(idx, kind="stable")  # the batch takes sorted, unique ids
+        idx, draws = idx[order], draws[order]
+        if len(idx) > 1 and not (idx[1:] > idx[:-1]).all():
+            raise ValueError("reset(): repeated copy indices")
+        nq = self.model.nq
+        self._set_sorted(idx, INIT_QPOS + _QPOS_NOISE * draws[:, :nq], _QVEL_NOISE * draws[:, nq:])
+
+    def set_state(self, idx: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """Start the copies ``idx`` from the given state (``mj_resetData``, then qpos, qvel)."""
+        idx = np.asarray(idx, dtype=np.int64).reshape(-1)
+        qpos = np.asarray(qpos, dtype=np.float64).reshape(len(idx), self.model.nq)
+        qvel = np.asarray(qvel, dtype=np.float64).reshape(len(idx), self.model.nv)
+        if len(idx) == 0:
+            return
+        order = np.argsort(idx, kind="stable")
+        idx = idx[order]
+        if len(idx) > 1 and not (idx[1:] > idx[:-1]).all():
+            raise ValueError("set_state(): repeated copy indices")
+        self._set_sorted(idx, qpos[order], qvel[order])
+
+    def _set_sorted(self, idx: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        if idx[0] < 0 or idx[-1] >= self.num_envs:
+            raise IndexError(f"copy index out of range for {self.num_envs} copies")
+        self._diverged[idx] = self._sims.reset(idx, qpos, qvel)
+        self._read_sensors()
+
+    def step(self, actions: np.ndarray) -> None:
+        np.copyto(self._sims.ctrl, actions)
+        self._diverged |= self._sims.step()
+        self._read_sensors()
+
+    def observation(self, idx: np.ndarray | None = None) -> np.ndarray:
+        if idx is None:
+            return np.concatenate([self.qpos, self.qvel, self.com], axis=1)
+        return np.concatenate([self.qpos[idx], self.qvel[idx], self.com[idx]], axis=1)
+
+    def heading(self, idx: np.ndarray | None = None) -> np.ndarray:
+        """Yaw of the torso: the angle in the plane of its x axis rotated by the quaternion.
+
+        With q = (w, x, y, z) the rotated x axis is (w²+x²−y²−z², 2(xy+wz), 2(xz−wy)) up to
+        the factor |q|², so the angle needs no normalisation. (The CPO code used a raw
+        quaternion component instead; see SPEC §5, "Gather".)
+        """
+        q = self.qpos[:, 3:7] if idx is None else self.qpos[idx, 3:7]
+        w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+        return np.arctan2(2.0 * (x * y + w * z), w * w + x * x - y * y - z * z)
+
+    def fallen(self) -> np.ndarray:
+        z = self.qpos[:, 2]
+        lo, hi = _Z_RANGE
+        finite = np.isfinite(self.qpos).all(axis=1) & np.isfinite(self.qvel).all(axis=1)
+        return self._diverged | ~finite | ~((z >= lo) & (z <= hi))
+
+    def set_render_state(self, i: int, data: mujoco.MjData) -> None:
+        data.qpos[:] = self.qpos[i]
+        data.qvel[:] = self.qvel[i]
+
+    def state_data(self, i: int, out: mujoco.MjData | None = None) -> mujoco.MjData:
+        """Copy ``i``'s simulation state (qpos, qvel, ctrl, …) in an ``MjData`` (tests, debugging)."""
+        out = mujoco.MjData(self.model) if out is None else out
+        self._sims.data(int(i), out)
+        return out
+
