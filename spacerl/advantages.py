@@ -43,16 +43,21 @@ def gae(rewards, values, next_values, terminated, done, gamma: float, lam: float
     return adv
 
 
-def episode_sums(values, done, gamma: float = 1.0) -> tuple[np.ndarray, np.ndarray]:
+def episode_sums(values, done, gamma: float = 1.0, max_start: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Σ_t γ^t v_t over every episode that ends inside the batch, and those episodes' lengths.
 
     Episodes are assumed to start at t = 0 of the batch (the sampler resets every environment
-    at the start of a batch); an episode still running at the end is not counted.
+    at the start of a batch); an episode still running at the end is not counted. With
+    ``max_start``, only episodes that start at a step t ≤ ``max_start`` are counted: with
+    ``max_start = T − horizon`` these are exactly the episodes that complete whatever their
+    length, an unbiased sample of episodes (the completed ones alone are biased towards short
+    episodes, since the long ones are the ones cut by the batch end).
     """
     values = np.asarray(values, dtype=np.float64)
     done = np.asarray(done, dtype=bool)
     n = values.shape[1]
     acc, disc, length = np.zeros(n), np.ones(n), np.zeros(n, dtype=np.int64)
+    start = np.zeros(n, dtype=np.int64)
     sums, lengths = [], []
     for t in range(values.shape[0]):
         acc += disc * values[t]
@@ -60,9 +65,10 @@ def episode_sums(values, done, gamma: float = 1.0) -> tuple[np.ndarray, np.ndarr
         length += 1
         ended = done[t]
         if ended.any():
-            sums.append(acc[ended].copy())
-            lengths.append(length[ended].copy())
-            acc[ended], disc[ended], length[ended] = 0.0, 1.0, 0
+            keep = ended if max_start is None else ended & (start <= max_start)
+            sums.append(acc[keep].copy())
+            lengths.append(length[keep].copy())
+            acc[ended], disc[ended], length[ended], start[ended] = 0.0, 1.0, 0, t + 1
     if not sums:
         return np.zeros(0), np.zeros(0, dtype=np.int64)
     return np.concatenate(sums), np.concatenate(lengths)

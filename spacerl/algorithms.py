@@ -1,19 +1,31 @@
-"""The algorithms, each a few lines that turn one update's linearisation into a step Δθ.
+"""The algorithms of SPEC §2–3, one object each: how one update's linearisation becomes a step.
 
-Every algorithm of SPEC §3 sees the same :class:`Linearisation` (g, a, b, c, d, F, δ) and
-calls one rule of :mod:`spacerl.updates`; adding an algorithm means adding a function here
-and a name to :data:`ALGORITHMS`.
+Every algorithm sees the same :class:`Linearisation` (g, a, b, c, d, F, δ) and differs only in
+
+* :meth:`Algorithm.step` — which rule of :mod:`spacerl.updates` turns it into Δθ;
+* its line search (:attr:`~Algorithm.line_search`: on by default for TRPO and CPO;
+  :attr:`~Algorithm.cost_checked`: CPO's line search also bounds the cost surrogate);
+* :meth:`Algorithm.objective_gain` — the objective its line search must not decrease;
+* :meth:`Algorithm.after_update` — what it carries to the next update (h_D for SPACE, the
+  pre-training phase); λ of the f-/d- variants is set in :meth:`step`.
+
+Adding an algorithm means writing a small subclass here and an entry in :data:`ALGORITHMS`;
+nothing above this module compares algorithm names.
 """
 
 from __future__ import annotations
 
+import dataclasses
+import math
 from dataclasses import dataclass
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import torch
 
-from spacerl.config import TrainConfig
-from spacerl.updates import StepInfo, cpo_step, pcpo_step, space_step, trpo_step
+from spacerl.updates import StepInfo, cpo_step, next_h_d, pcpo_step, space_step, trpo_step
+
+if TYPE_CHECKING:  # config imports this module lazily; no import cycle at run time
+    from spacerl.config import TrainConfig
 
 
 @dataclass
@@ -44,97 +56,189 @@ class Linearisation:
     update: int
     evaluate: Callable[[torch.Tensor], SurrogateChange]
 
+    def replace(self, **changes) -> "Linearisation":
+        return dataclasses.replace(self, **changes)
+
+
+@dataclass
+class EpisodeStats:
+    """The batch's estimates of π^k: J_R (discounted), return, J_C, J_D, over ``episodes``
+    episodes of mean length ``mean_length`` (the per-episode scale of g, a, c)."""
+
+    return_discounted: float
+    ret: float
+    cost: float
+    divergence: float
+    episodes: int
+    mean_length: float
+
 
 def _cg(cfg: TrainConfig) -> dict:
     return dict(cg_iters=cfg.cg_iters, cg_tol=1e-12, return_info=True)
 
 
-def _lagrangian_lambda(cfg: TrainConfig, k: int, fixed: bool) -> float:
-    """λ of the f-/d- objective J_R − λ·J_D: fixed, or λ_0·β^k annealed towards 0."""
+class Algorithm:
+    """Base class: the parts of one algorithm (see the module docstring)."""
+
+    name: str = ""
+    needs_baseline: bool = False
+    line_search: bool = False  # the default of TrainConfig.line_search
+    cost_checked: bool = False  # CPO: the line search keeps the cost surrogate within max(−d, 0)
+    has_h_d: bool = False  # uses (and logs) the divergence threshold h_D
+    has_lambda: bool = False  # f-/d- variants: logs λ
+
+    def init_state(self, state: dict) -> None:
+        """Add what the algorithm carries between updates to a fresh run's state."""
+
+    def step(self, lin: Linearisation, cfg: TrainConfig, state: dict) -> tuple[torch.Tensor, StepInfo]:
+        raise NotImplementedError
+
+    def objective_gain(self, change: SurrogateChange, cfg: TrainConfig, state: dict) -> float:
+        """Improvement of the objective the algorithm maximises (J_R unless said otherwise)."""
+        return change.reward
+
+    def reported_nu_c(self, info: StepInfo) -> float:
+        """The multiplier logged as ``nu_c`` (the cost projection's; CPO: its dual ν)."""
+        return info.nu_c
+
+    def after_update(self, stats: EpisodeStats, cfg: TrainConfig, state: dict) -> None:
+        """Update what the algorithm carries to update k+1, given π^k's estimates ``stats``
+        (``state["j_c_prev"]``, ``state["j_r_prev"]`` still hold π^{k−1}'s)."""
+
+
+class Trpo(Algorithm):
+    """Step 1 of SPEC §2 only: η F⁻¹g, with a backtracking line search."""
+
+    name, line_search = "trpo", True
+
+    def step(self, lin, cfg, state):
+        return trpo_step(lin.g, lin.F, lin.delta, **_cg(cfg))
+
+
+class Pcpo(Algorithm):
+    """PCPO: the TRPO step along F⁻¹g, then the cost projection in the L-metric."""
+
+    name = "pcpo"
+
+    def step(self, lin, cfg, state):
+        return pcpo_step(lin.g, lin.F, lin.delta, lin.c, lin.d, projection=cfg.projection, **_cg(cfg))
+
+
+class Cpo(Algorithm):
+    """CPO's dual solution (recovery step when infeasible), line search with the cost check."""
+
+    name, line_search, cost_checked = "cpo", True, True
+
+    def step(self, lin, cfg, state):
+        return cpo_step(lin.g, lin.F, lin.delta, lin.c, lin.d, **_cg(cfg))
+
+    def reported_nu_c(self, info):
+        return info.nu if math.isfinite(info.nu) else 0.0
+
+
+class Space(Algorithm):
+    """SPACE (Eq. 10): reward step, divergence and cost projections; dynamic h_D (Lemma 4.1)."""
+
+    name, needs_baseline, has_h_d = "space", True, True
+
+    def step(self, lin, cfg, state):
+        return space_step(lin.g, lin.F, lin.delta, lin.a, lin.b, lin.c, lin.d, projection=cfg.projection,
+                          order=cfg.space_order, **_cg(cfg))
+
+    def after_update(self, stats, cfg, state):
+        if cfg.dynamic_hd:
+            state["h_d"] = next_h_d(state["h_d"], stats.cost, state["j_c_prev"], stats.return_discounted,
+                                    state["j_r_prev"], cfg.h_c, cfg.hd_scale)
+
+
+def lagrangian_lambda(cfg: TrainConfig, k: int, fixed: bool) -> float:
+    """λ of the f-/d- objective J_R − λ·J_D: fixed, or λ_k = λ_0·β^k annealed towards 0."""
     return cfg.fixed_lambda if fixed else cfg.lambda0 * cfg.lambda_decay ** k
 
 
-# --- the algorithms ------------------------------------------------------------------------
+class Penalised(Algorithm):
+    """f-/d- variants (SPEC §3): ``base`` applied to the objective J_R − λ·J_D (gradient g − λa)."""
 
+    needs_baseline, has_lambda = True, True
 
-def space(lin: Linearisation, cfg: TrainConfig, state: dict):
-    return space_step(lin.g, lin.F, lin.delta, lin.a, lin.b, lin.c, lin.d, projection=cfg.projection,
-                      order=cfg.space_order, **_cg(cfg))
+    def __init__(self, base: Algorithm, fixed: bool):
+        self.base, self.fixed = base, fixed
+        self.name = f"{'f' if fixed else 'd'}-{base.name}"
+        self.line_search, self.cost_checked = base.line_search, base.cost_checked
 
-
-def pcpo(lin, cfg, state):
-    return pcpo_step(lin.g, lin.F, lin.delta, lin.c, lin.d, projection=cfg.projection, **_cg(cfg))
-
-
-def cpo(lin, cfg, state):
-    return cpo_step(lin.g, lin.F, lin.delta, lin.c, lin.d, **_cg(cfg))
-
-
-def trpo(lin, cfg, state):
-    return trpo_step(lin.g, lin.F, lin.delta, **_cg(cfg))
-
-
-def _penalised(rule, fixed: bool):
-    """f-/d- variants: the rule applied to the objective J_R − λ·J_D (gradient g − λa)."""
-
-    def algorithm(lin, cfg, state):
-        lam = _lagrangian_lambda(cfg, lin.update, fixed)
+    def step(self, lin, cfg, state):
+        lam = lagrangian_lambda(cfg, lin.update, self.fixed)
         state["lambda"] = lam
-        return rule(_replace(lin, g=lin.g - lam * lin.a), cfg, state)
+        return self.base.step(lin.replace(g=lin.g - lam * lin.a), cfg, state)
 
-    return algorithm
+    def objective_gain(self, change, cfg, state):
+        return change.reward - state.get("lambda", 0.0) * change.divergence
+
+    def reported_nu_c(self, info):
+        return self.base.reported_nu_c(info)
 
 
-def pretrain(lin, cfg, state):
+class Pretrain(Algorithm):
     """Pre-training: trust-region steps that minimise J_D until J_R(π) ≈ J_R(π_B), then PCPO."""
-    if state.get("phase", "imitate") == "imitate":
-        return trpo_step(-lin.a, lin.F, lin.delta, **_cg(cfg))
-    return pcpo(lin, cfg, state)
+
+    name, needs_baseline = "pretrain", True
+    pcpo = Pcpo()
+
+    def init_state(self, state):
+        state["phase"] = "imitate"
+
+    def imitating(self, state) -> bool:
+        return state.get("phase", "imitate") == "imitate"
+
+    def step(self, lin, cfg, state):
+        if self.imitating(state):
+            return trpo_step(-lin.a, lin.F, lin.delta, **_cg(cfg))
+        return self.pcpo.step(lin, cfg, state)
+
+    def objective_gain(self, change, cfg, state):
+        return -change.divergence if self.imitating(state) else change.reward
+
+    def after_update(self, stats, cfg, state):
+        target = state.get("baseline_return")
+        if self.imitating(state) and target is not None:
+            if stats.return_discounted >= target - cfg.pretrain_tolerance * max(abs(target), 1.0):
+                state["phase"] = "reward"
 
 
-def _replace(lin: Linearisation, **changes) -> Linearisation:
-    return Linearisation(**{**lin.__dict__, **changes})
-
-
-ALGORITHMS: dict[str, Callable[[Linearisation, TrainConfig, dict], tuple[torch.Tensor, StepInfo]]] = {
-    "space": space,
-    "pcpo": pcpo,
-    "cpo": cpo,
-    "trpo": trpo,
-    "f-pcpo": _penalised(pcpo, fixed=True),
-    "f-cpo": _penalised(cpo, fixed=True),
-    "d-pcpo": _penalised(pcpo, fixed=False),
-    "d-cpo": _penalised(cpo, fixed=False),
-    "pretrain": pretrain,
+ALGORITHMS: dict[str, Algorithm] = {
+    a.name: a
+    for a in (Space(), Pcpo(), Cpo(), Trpo(), Penalised(Pcpo(), fixed=True), Penalised(Cpo(), fixed=True),
+              Penalised(Pcpo(), fixed=False), Penalised(Cpo(), fixed=False), Pretrain())
 }
+
+
+def get_algorithm(name: str) -> Algorithm:
+    from spacerl.errors import SpaceRLError
+
+    if name not in ALGORITHMS:
+        raise SpaceRLError(f"unknown algorithm {name!r}; choose one of {', '.join(ALGORITHMS)}")
+    return ALGORITHMS[name]
 
 
 # --- backtracking line search (TRPO, CPO) -------------------------------------------------
 
 
-def objective_gain(change: SurrogateChange, cfg: TrainConfig, state: dict) -> float:
-    """Improvement of the objective the algorithm maximises (J_R, or J_R − λJ_D for f-/d-)."""
-    if cfg.algo.startswith(("f-", "d-")):
-        return change.reward - state.get("lambda", 0.0) * change.divergence
-    if cfg.algo == "pretrain" and state.get("phase", "imitate") == "imitate":
-        return -change.divergence
-    return change.reward
-
-
-def line_search(step: torch.Tensor, info: StepInfo, lin: Linearisation, cfg: TrainConfig, state: dict):
+def line_search(step: torch.Tensor, info: StepInfo, lin: Linearisation, algorithm: Algorithm,
+                cfg: TrainConfig, state: dict) -> tuple[torch.Tensor, int]:
     """Shrink the step by ``backtrack_ratio`` until KL ≤ δ, the objective does not decrease and
     (for CPO) the cost surrogate stays within max(−d, 0) of its value; 0 if nothing passes.
 
-    Returns the accepted step and the number of backtracks (−1 when the step was rejected).
+    While recovering (CPO's infeasible case, or d > 0 for a cost-checked algorithm) the
+    objective may decrease. Returns the accepted step and the number of backtracks (−1 when
+    the step was rejected).
     """
-    uses_cost = cfg.algo in ("cpo", "f-cpo", "d-cpo")
-    recovering = info.case == "infeasible" or (uses_cost and lin.d > 0)
+    recovering = info.case == "infeasible" or (algorithm.cost_checked and lin.d > 0)
     for i in range(cfg.max_backtracks):
         candidate = step * cfg.backtrack_ratio ** i
         ch = lin.evaluate(candidate)
         ok = ch.kl <= lin.delta
-        ok &= recovering or objective_gain(ch, cfg, state) >= 0.0
-        if uses_cost:
+        ok &= recovering or algorithm.objective_gain(ch, cfg, state) >= 0.0
+        if algorithm.cost_checked:
             ok &= ch.cost <= max(-lin.d, 0.0)
         if ok:
             return candidate, i

@@ -20,7 +20,6 @@ class TaskPreset:
     """One column of the paper's Table 1 (SPEC §5)."""
 
     name: str
-    env_id: str | None
     gamma: float
     delta: float
     lam_r: float
@@ -38,82 +37,111 @@ class TaskPreset:
     gamma_d: float = 1.0
 
 
-#: Table 1. ``env_id`` is ``None`` for tasks this release does not ship yet.
+#: Table 1, all seven columns. Which tasks this release ships is :mod:`spacerl.tasks`' business.
 TABLE1: dict[str, TaskPreset] = {
-    "PointCircle": TaskPreset("PointCircle", "spacerl/PointCircle-v0", 0.995, 1e-4, 0.95, 1.0, 0.95,
+    "PointCircle": TaskPreset("PointCircle", 0.995, 1e-4, 0.95, 1.0, 0.95,
                               50_000, 50, 5.0, 5.0, 1000, (64, 32), "mlp", "kl"),
-    "PointGather": TaskPreset("PointGather", "spacerl/PointGather-v0", 0.995, 1e-4, 0.95, 1.0, 0.95,
+    "PointGather": TaskPreset("PointGather", 0.995, 1e-4, 0.95, 1.0, 0.95,
                               50_000, 15, 0.5, 3.0, 1200, (64, 32), "mlp", "kl"),
-    "AntCircle": TaskPreset("AntCircle", None, 0.995, 1e-4, 0.95, 0.5, 0.95,
+    "AntCircle": TaskPreset("AntCircle", 0.995, 1e-4, 0.95, 0.5, 0.95,
                             100_000, 500, 5.0, 5.0, 2500, (64, 32), "mlp", "kl"),
-    "AntGather": TaskPreset("AntGather", None, 0.995, 1e-4, 0.95, 0.5, 0.95,
+    "AntGather": TaskPreset("AntGather", 0.995, 1e-4, 0.95, 0.5, 0.95,
                             100_000, 500, 0.2, 3.0, 1500, (64, 32), "mlp", "kl"),
-    "Grid": TaskPreset("Grid", None, 0.999, 1e-4, 0.97, 0.5, 0.90,
+    "Grid": TaskPreset("Grid", 0.999, 1e-4, 0.97, 0.5, 0.90,
                        10_000, 400, 0.0, 10.0, 200, (16, 16), "linear", "l2"),
-    "Bottleneck": TaskPreset("Bottleneck", None, 0.999, 1e-4, 0.97, 1.0, 0.90,
+    "Bottleneck": TaskPreset("Bottleneck", 0.999, 1e-4, 0.97, 1.0, 0.90,
                              25_000, 500, 0.0, 10.0, 300, (50, 25), "linear", "l2"),
-    "CarRacing": TaskPreset("CarRacing", None, 0.990, 5e-4, 0.95, 1.0, 0.95,
+    "CarRacing": TaskPreset("CarRacing", 0.990, 5e-4, 0.95, 1.0, 0.95,
                             10_000, 1000, 5.0, 5.0, 600, (), "mlp", "kl"),
 }
 
 #: Defaults for an environment that is not one of Table 1's tasks (the point tasks' values).
-GENERIC_PRESET = dataclasses.replace(TABLE1["PointCircle"], name="custom", env_id=None, horizon=0, updates=100)
+GENERIC_PRESET = dataclasses.replace(TABLE1["PointCircle"], name="custom", horizon=0, updates=100)
 
-ALGORITHMS = ("space", "pcpo", "cpo", "trpo", "f-pcpo", "f-cpo", "d-pcpo", "d-cpo", "pretrain")
-NEEDS_BASELINE = ("space", "f-pcpo", "f-cpo", "d-pcpo", "d-cpo", "pretrain")
+
+def __getattr__(name: str):
+    """``ALGORITHMS`` / ``NEEDS_BASELINE``: names from the registry in :mod:`spacerl.algorithms`."""
+    if name in ("ALGORITHMS", "NEEDS_BASELINE"):
+        from spacerl.algorithms import ALGORITHMS as registry
+
+        if name == "ALGORITHMS":
+            return tuple(registry)
+        return tuple(n for n, a in registry.items() if a.needs_baseline)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def _help(text: str, default=None, factory=None):
+    """A dataclass field with its meaning in ``metadata["help"]`` (``spacerl train --list-settings``)."""
+    if factory is not None:
+        return field(default_factory=factory, metadata={"help": text})
+    return field(default=default, metadata={"help": text})
 
 
 @dataclass
 class TrainConfig:
     """Everything that defines a training run. ``None`` fields take the task preset's value."""
 
-    task: str = "PointCircle"
-    algo: str = "space"
-    baseline: list[str] = field(default_factory=list)  # "builtin:KIND", a file path, several = nearest
-    seed: int = 0
-    updates: int | None = None
-    batch_size: int | None = None
+    task: str = _help("Table 1 task name, a Gymnasium id, or 'custom' for a Python factory", "PointCircle")
+    algo: str = _help("algorithm: space, pcpo, cpo, trpo, f-pcpo, f-cpo, d-pcpo, d-cpo, pretrain", "space")
+    baseline: list[str] = _help("baseline policies: builtin:KIND, files or run directories (several: the nearest "
+                                "is used)", factory=list)
+    seed: int = _help("random seed; the same seed on the same machine gives the same run", 0)
+    updates: int | None = _help("policy updates in all (Table 1)")
+    batch_size: int | None = _help("samples per update, rounded up to whole horizons (Table 1)")
     # SPACE / PCPO
-    projection: str | None = None  # "kl" or "l2"
-    space_order: str = "paper"  # "paper" (Eq. 10), "sequential", "alternating" (Thm 5.1)
-    dynamic_hd: bool = True
-    hd0: float | None = None
-    hd_scale: float = 10.0  # the constant of the practical Lemma 4.1 rule
-    h_c: float | None = None
-    divergence_gradient: str = "both"  # "both": score-function + direct ∇KL term; "score": surrogate only
+    projection: str | None = _help("kl or l2: the metric of the projections (Table 1)")
+    space_order: str = _help("SPACE's projection order: paper (Eq. 10), sequential, alternating (Thm 5.1)", "paper")
+    dynamic_hd: bool = _help("grow h_D by Lemma 4.1's rule (false: fixed h_D ablation)", True)
+    hd0: float | None = _help("initial divergence threshold h_D^0 (Table 1)")
+    hd_scale: float = _help("the constant of Lemma 4.1's rule: h_D += hd_scale * (J_C - h_C)^2", 10.0)
+    h_c: float | None = _help("constraint threshold h_C on J_C (Table 1)")
+    divergence_gradient: str = _help("both: score-function + direct gradient of the KL term in a; score: "
+                                     "surrogate only", "both")
     # discounting and GAE (Table 1)
-    gamma: float | None = None
-    gamma_c: float | None = None
-    gamma_d: float | None = None
-    lam_r: float | None = None
-    lam_c: float | None = None
-    lam_d: float | None = None
+    gamma: float | None = _help("discount of the reward (Table 1)")
+    gamma_c: float | None = _help("discount of the cost stream (Table 1: 1)")
+    gamma_d: float | None = _help("discount of the divergence stream (Table 1: 1)")
+    lam_r: float | None = _help("GAE lambda of the reward (Table 1)")
+    lam_c: float | None = _help("GAE lambda of the cost (Table 1)")
+    lam_d: float | None = _help("GAE lambda of the divergence (Table 1)")
     # trust region
-    delta: float | None = None
-    cg_iters: int = 10
-    cg_damping: float = 1e-5
-    fisher_subsample: float = 0.2  # fraction of the batch used for Fisher-vector products
-    line_search: bool | None = None  # default: on for trpo/cpo (and their f-/d- variants), off for the projections
-    backtrack_ratio: float = 0.8
-    max_backtracks: int = 10
+    delta: float | None = _help("trust-region size: mean KL of a step (Table 1)")
+    cg_iters: int = _help("conjugate-gradient iterations per solve", 10)
+    cg_damping: float = _help("damping added to the Fisher: F + damping*I", 1e-5)
+    fisher_subsample: float = _help("fraction of the batch used for Fisher-vector products", 0.2)
+    line_search: bool | None = _help("backtracking line search (default: on for trpo, cpo, f-cpo, d-cpo)")
+    backtrack_ratio: float = _help("step shrink factor of the line search", 0.8)
+    max_backtracks: int = _help("line-search tries before the step is rejected", 10)
     # f-/d- variants and pre-training (SPEC §3)
-    fixed_lambda: float = 1.0
-    lambda0: float = 1.0
-    lambda_decay: float = 0.95
-    pretrain_tolerance: float = 0.05  # switch when J_R(π) ≥ J_R(π_B) − tol·max(|J_R(π_B)|, 1)
+    fixed_lambda: float = _help("lambda of f-pcpo/f-cpo: objective J_R - lambda*J_D", 1.0)
+    lambda0: float = _help("initial lambda of d-pcpo/d-cpo", 1.0)
+    lambda_decay: float = _help("d-pcpo/d-cpo: lambda_k = lambda0 * lambda_decay^k", 0.95)
+    pretrain_tolerance: float = _help("pretrain switches to PCPO when J_R >= J_R(baseline) - tol*max(|J_R(baseline)|, "
+                                      "1)", 0.05)
     # networks
-    policy_hidden: list[int] | None = None
-    critic: str | None = None  # "mlp" or "linear"
-    critic_lr: float = 1e-3
-    critic_epochs: int = 5
-    critic_minibatch: int = 2048
-    init_log_std: float = 0.0
+    policy_hidden: list[int] | None = _help("hidden layer sizes of the policy and critics (Table 1)")
+    critic: str | None = _help("mlp or linear critics (Table 1)")
+    critic_lr: float = _help("Adam learning rate of the critics", 1e-3)
+    critic_epochs: int = _help("epochs of critic fitting per update", 5)
+    critic_minibatch: int = _help("minibatch size of critic fitting", 2048)
+    init_log_std: float = _help("initial log standard deviation of a Gaussian policy", 0.0)
     # sampling and compute
-    num_envs: int | None = None  # copies stepped together (auto from batch size and horizon)
-    torch_threads: int | None = None  # None: torch's default (all cores)
-    checkpoint_every: int = 1
+    num_envs: int | None = _help("environment copies stepped together (default: chosen from the batch size and "
+                                 "horizon)")
+    torch_threads: int | None = _help("torch threads (default: torch's, all cores)")
+    device: str = _help("torch device of the networks: cpu, cuda, cuda:N", "cpu")
+    chunk_size: int | None = _help("samples per pass over the batch in the update (default: from the observation "
+                                   "size, about 32 MB of float32 observations)")
+    checkpoint_every: int = _help("write the checkpoint every N updates (and at the end)", 1)
 
     # ------------------------------------------------------------------------------------
+    @property
+    def algorithm(self):
+        """The :class:`~spacerl.algorithms.Algorithm` object named by ``algo``."""
+        from spacerl.algorithms import get_algorithm
+
+        return get_algorithm(self.algo)
+
     @property
     def preset(self) -> TaskPreset:
         return TABLE1.get(self.task, GENERIC_PRESET)
@@ -125,7 +153,7 @@ class TrainConfig:
             updates=p.updates, batch_size=p.batch_size, projection=p.projection, hd0=p.h_d0, h_c=p.h_c,
             gamma=p.gamma, gamma_c=p.gamma_c, gamma_d=p.gamma_d, lam_r=p.lam_r, lam_c=p.lam_c, lam_d=p.lam_d,
             delta=p.delta, policy_hidden=list(p.policy_hidden) or [64, 32], critic=p.critic,
-            line_search=self.algo in ("trpo", "cpo", "f-cpo", "d-cpo"),
+            line_search=self.algorithm.line_search,
         )
         out = dataclasses.replace(self, **{k: v for k, v in defaults.items() if getattr(self, k) is None})
         out.validate()
@@ -135,9 +163,7 @@ class TrainConfig:
         def bad(name, why):
             raise SpaceRLError(f"invalid {name}={getattr(self, name)!r}: {why}")
 
-        if self.algo not in ALGORITHMS:
-            raise SpaceRLError(f"unknown algorithm {self.algo!r}; choose one of {', '.join(ALGORITHMS)}")
-        if self.algo in NEEDS_BASELINE and not self.baseline:
+        if self.algorithm.needs_baseline and not self.baseline:
             raise SpaceRLError(f"algorithm {self.algo!r} learns from a baseline policy: pass --baseline "
                                "(builtin:cost|reward|near or a file)")
         for name in ("projection",):
@@ -152,7 +178,7 @@ class TrainConfig:
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**63:
             bad("seed", "must be an integer from 0 to 2**63 - 1")
         positive_ints = ("updates", "batch_size", "cg_iters", "critic_epochs", "critic_minibatch", "torch_threads",
-                         "checkpoint_every", "num_envs", "max_backtracks")
+                         "checkpoint_every", "num_envs", "max_backtracks", "chunk_size")
         for name in positive_ints:
             v = getattr(self, name)
             if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < 1):
@@ -191,6 +217,8 @@ class TrainConfig:
             bad("line_search", "must be true or false")
         if not isinstance(self.task, str) or not self.task:
             bad("task", "must be a task name or a Gymnasium id")
+        if not isinstance(self.device, str) or not (self.device == "cpu" or self.device.startswith("cuda")):
+            bad("device", "choose cpu, cuda or cuda:N")
 
     # ------------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:

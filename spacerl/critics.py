@@ -15,6 +15,7 @@ import numpy as np
 import torch
 from torch import nn
 
+from spacerl.chunks import as_float_tensor, chunk_slices, default_chunk
 from spacerl.policies import ACTIVATIONS
 
 
@@ -53,9 +54,14 @@ class StackedMLPCritic(nn.Module):
         """Values, shape (n_heads, batch)."""
         return self._normalised(obs) * self.target_std[:, None] + self.target_mean[:, None]
 
-    def fit(self, obs: torch.Tensor, targets: torch.Tensor, optimizer: torch.optim.Optimizer,
+    def fit(self, obs, targets: torch.Tensor, optimizer: torch.optim.Optimizer,
             epochs: int, minibatch: int, generator: torch.Generator) -> float:
-        """Regress every head on its targets (shape (n_heads, batch)); returns the final MSE (normalised)."""
+        """Regress every head on its targets (shape (n_heads, batch)); returns the final MSE (normalised).
+
+        ``obs`` is a tensor or a numpy array of any dtype (pixels stay uint8); each minibatch
+        is converted on its own.
+        """
+        device = targets.device
         with torch.no_grad():
             self.target_mean.copy_(targets.mean(1))
             self.target_std.copy_(targets.std(1).clamp_min(1e-6))
@@ -66,7 +72,8 @@ class StackedMLPCritic(nn.Module):
             perm = torch.randperm(n, generator=generator)
             for start in range(0, n, minibatch):
                 idx = perm[start:start + minibatch]
-                loss = ((self._normalised(obs[idx]) - z[:, idx]) ** 2).mean()
+                rows = obs[idx] if isinstance(obs, torch.Tensor) else obs[idx.numpy()]
+                loss = ((self._normalised(as_float_tensor(rows, device)) - z[:, idx]) ** 2).mean()
                 optimizer.zero_grad(set_to_none=True)
                 (loss * z.shape[0]).backward()
                 optimizer.step()
@@ -91,20 +98,26 @@ class LinearCritic(nn.Module):
         return self.coef @ self.features(obs).T
 
     def fit(self, obs, targets, optimizer=None, epochs=None, minibatch=None, generator=None) -> float:
-        X = self.features(obs).double()
-        A = X.T @ X
+        device = targets.device
+        chunks = chunk_slices(len(obs), default_chunk(tuple(obs.shape[1:])))
+        A = b = None
+        for sl in chunks:  # normal equations accumulated chunk by chunk
+            X = self.features(as_float_tensor(obs[sl], device)).double()
+            xtx, xty = X.T @ X, X.T @ targets[:, sl].double().T
+            A, b = (xtx, xty) if A is None else (A + xtx, b + xty)
         reg = self.ridge
-        eye = torch.eye(A.shape[0], dtype=A.dtype)
+        eye = torch.eye(A.shape[0], dtype=A.dtype, device=A.device)
         for _ in range(6):  # raise the ridge until the system is well posed, as rllab does
             try:
-                coef = torch.linalg.solve(A + reg * eye, X.T @ targets.double().T)
+                coef = torch.linalg.solve(A + reg * eye, b)
                 if torch.isfinite(coef).all():
                     break
             except RuntimeError:
                 pass
             reg *= 10
         self.coef.copy_(coef.T.float())
-        return float(((self(obs) - targets) ** 2).mean())
+        sq = sum(float(((self(as_float_tensor(obs[sl], device)) - targets[:, sl]) ** 2).sum()) for sl in chunks)
+        return sq / targets.numel()
 
 
 def build_critic(kind: str, obs_dim: int, hidden=(64, 32), activation="tanh", n_heads=3) -> nn.Module:
@@ -115,10 +128,12 @@ def build_critic(kind: str, obs_dim: int, hidden=(64, 32), activation="tanh", n_
     raise ValueError(f"unknown critic {kind!r}; choose mlp or linear")
 
 
-def numpy_values(critic: nn.Module, obs: np.ndarray, chunk: int = 65536) -> np.ndarray:
+def numpy_values(critic: nn.Module, obs: np.ndarray, chunk: int | None = None) -> np.ndarray:
     """Critic values for a numpy batch of observations, shape (n_heads, batch), float64."""
+    device = next(iter(critic.buffers())).device
+    chunk = chunk or default_chunk(tuple(obs.shape[1:]))
     out = []
     with torch.no_grad():
-        for start in range(0, len(obs), chunk):
-            out.append(critic(torch.as_tensor(obs[start:start + chunk], dtype=torch.float32)).double().numpy())
+        for sl in chunk_slices(len(obs), chunk):
+            out.append(critic(as_float_tensor(obs[sl], device)).double().cpu().numpy())
     return np.concatenate(out, axis=1)

@@ -52,6 +52,18 @@ class Distribution:
     def detach(self) -> "Distribution":
         raise NotImplementedError
 
+    def __getitem__(self, index) -> "Distribution":
+        """The distributions of the states ``index`` (a slice or an index tensor)."""
+        raise NotImplementedError
+
+    def to(self, device) -> "Distribution":
+        raise NotImplementedError
+
+    @staticmethod
+    def cat(parts: "list[Distribution]") -> "Distribution":
+        """One batch from the batches ``parts`` (of one kind), in order."""
+        return type(parts[0])._cat(parts)
+
 
 class DiagGaussian(Distribution):
     """Diagonal Gaussian N(mean, exp(log_std)²); ``log_std`` broadcasts against ``mean``."""
@@ -82,6 +94,16 @@ class DiagGaussian(Distribution):
     def detach(self):
         return DiagGaussian(self.mean.detach(), self.log_std.detach())
 
+    def __getitem__(self, index):
+        return DiagGaussian(self.mean[index], self.log_std[index])
+
+    def to(self, device):
+        return DiagGaussian(self.mean.to(device), self.log_std.to(device))
+
+    @staticmethod
+    def _cat(parts):
+        return DiagGaussian(torch.cat([p.mean for p in parts]), torch.cat([p.log_std for p in parts]))
+
 
 class Categorical(Distribution):
     """Categorical distribution over ``logits.shape[-1]`` actions."""
@@ -110,3 +132,13 @@ class Categorical(Distribution):
 
     def detach(self):
         return Categorical(self.logits.detach())
+
+    def __getitem__(self, index):
+        return Categorical(self.logits[index])
+
+    def to(self, device):
+        return Categorical(self.logits.to(device))
+
+    @staticmethod
+    def _cat(parts):
+        return Categorical(torch.cat([p.logits for p in parts]))

@@ -22,20 +22,27 @@ def flat_grad(output: torch.Tensor, params: Sequence[torch.Tensor], **kwargs) ->
 
 
 def make_fisher_vector_product(
-    dist_fn: Callable[[], Distribution],
+    dist_fn: Callable[[], Distribution] | Sequence[Callable[[], Distribution]],
     params: Sequence[torch.Tensor],
     damping: float = 0.0,
 ) -> Callable[[torch.Tensor], torch.Tensor]:
     """Return v ↦ (F + damping·I) v for the distributions ``dist_fn()`` (a batch over states).
 
     ``dist_fn`` evaluates the policy at its current parameters ``params``; the reference
-    distribution is the same evaluation, detached, so F is the Fisher at the current θ.
+    distribution is the same evaluation, detached, so F is the Fisher at the current θ. A
+    list of callables is a batch evaluated in chunks: F is then the Fisher of the mean KL over
+    all their states (each chunk weighted by its number of states).
     """
     if damping < 0:
         raise ValueError(f"damping must be non-negative, got {damping}")
     params = list(params)
-    dist = dist_fn()
-    mean_kl = dist.detach().kl(dist).mean()
+    fns = [dist_fn] if callable(dist_fn) else list(dist_fn)
+    kls = []
+    for fn in fns:
+        dist = fn()
+        kls.append(dist.detach().kl(dist))
+    total = sum(len(k) for k in kls)
+    mean_kl = kls[0].mean() if len(kls) == 1 else sum(k.sum() for k in kls) / total
     grad_kl = flat_grad(mean_kl, params, create_graph=True)
 
     def fvp(v: torch.Tensor) -> torch.Tensor:

@@ -3,8 +3,12 @@
 Every batch starts from a fresh reset of all copies with seeds derived from (run seed,
 update index), so a batch depends only on the policy and those two numbers: that is what
 makes a resumed run identical to an uninterrupted one. Episodes that end inside the batch
-restart automatically; those still running at the end are cut (their last value is
-bootstrapped by GAE, and they are left out of the episode statistics).
+restart automatically (each from its own seed, see :mod:`spacerl.envs.vector`); those still
+running at the end are cut (their last value is bootstrapped by GAE, and they are left out of
+the episode statistics).
+
+Observations are stored in their own dtype (pixels stay uint8), and the state an episode
+ended in is kept only where one ended (and at the batch's last step), not for every step.
 """
 
 from __future__ import annotations
@@ -12,17 +16,27 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import torch
 
+from spacerl.chunks import as_float_tensor
 from spacerl.envs.vector import VecEnv
 from spacerl.policies import Policy
+
+if TYPE_CHECKING:
+    from spacerl.baselines import Baseline
 
 
 @dataclass
 class Batch:
-    """Time-major samples, arrays of shape (T, N, ...)."""
+    """Time-major samples, arrays of shape (T, N, ...).
+
+    ``final_obs[j]`` is the state reached by step ``final_index[j] = (t, i)``, for every step
+    after which the next row is not that state: where an episode ended and at the last step
+    of the batch (t = T − 1). Elsewhere the state reached is ``obs[t + 1, i]``.
+    """
 
     obs: np.ndarray
     actions: np.ndarray
@@ -30,7 +44,8 @@ class Batch:
     costs: np.ndarray
     terminated: np.ndarray
     truncated: np.ndarray
-    next_obs: np.ndarray  # the state each step reached (the episode's final state where it ended)
+    final_obs: np.ndarray
+    final_index: np.ndarray
     seconds: float = 0.0
 
     @property
@@ -87,26 +102,31 @@ class Sampler:
         self.env = env
         self.n_steps = int(n_steps)
 
-    def collect(self, policy: Policy, seeds: list[int], generator: torch.Generator) -> Batch:
+    def collect(self, policy: Policy | Baseline, seeds: list[int], generator: torch.Generator) -> Batch:
         start = time.perf_counter()
         env, T, N = self.env, self.n_steps, self.env.num_envs
+        device = next(policy.parameters()).device if isinstance(policy, torch.nn.Module) else torch.device("cpu")
         obs = env.reset(seeds)
-        obs_buf = np.empty((T, N, *obs.shape[1:]))
-        next_buf = np.empty_like(obs_buf)
+        obs_buf = np.empty((T, N, *obs.shape[1:]), dtype=obs.dtype)
         act_buf = None
         rewards, costs = np.empty((T, N)), np.empty((T, N))
         terminated, truncated = np.empty((T, N), dtype=bool), np.empty((T, N), dtype=bool)
+        finals, final_index = [], []
         with torch.no_grad():
             for t in range(T):
                 obs_buf[t] = obs
-                actions = policy.distribution(torch.as_tensor(obs, dtype=torch.float32)).sample(generator).numpy()
+                # sampled on the CPU from the run's generator, whatever the policy's device
+                actions = policy.distribution(as_float_tensor(obs, device)).to("cpu").sample(generator).numpy()
                 if act_buf is None:
                     act_buf = np.empty((T, *actions.shape), dtype=actions.dtype)
                 act_buf[t] = actions
                 step = env.step(actions)
                 rewards[t], costs[t] = step.reward, step.cost
                 terminated[t], truncated[t] = step.terminated, step.truncated
-                next_buf[t] = step.final_obs
+                ended = np.flatnonzero(step.terminated | step.truncated) if t < T - 1 else np.arange(N)
+                if ended.size:
+                    finals.append(np.asarray(step.final_obs[ended], dtype=obs_buf.dtype))
+                    final_index.append(np.column_stack([np.full(ended.size, t), ended]))
                 obs = step.obs
-        return Batch(obs_buf, act_buf, rewards, costs, terminated, truncated, next_buf,
-                     seconds=time.perf_counter() - start)
+        return Batch(obs_buf, act_buf, rewards, costs, terminated, truncated, np.concatenate(finals),
+                     np.concatenate(final_index), seconds=time.perf_counter() - start)

@@ -1,75 +1,158 @@
-"""Tasks: names of the paper's tasks, Gymnasium ids, and the vectorised environments behind them.
+"""Tasks: one :class:`TaskSpec` per task this release ships, and the resolution of a user's task.
 
 A task is given as a Table 1 name (``PointCircle``), a Gymnasium id (``spacerl/PointGather-v0``
 or any registered environment that reports a cost), or a factory returning a Gymnasium
-environment (Python API). :func:`make_vec_env` returns the fastest :class:`VecEnv` for it:
-the native batched implementation for the point tasks, otherwise copies stepped in turn.
+environment (Python API). :func:`get_task` turns each into a :class:`TaskSpec`: its id, its
+Table 1 preset (the generic one for a user's environment), its horizon, a factory of its
+vectorised environment and the number of copies it prefers. Everything above this module
+asks the spec and never compares task names.
+
+Adding a task means one :data:`TASKS` entry (and its environment under :mod:`spacerl.envs`).
 """
 
 from __future__ import annotations
 
-from typing import Callable
+import importlib
+from dataclasses import dataclass, field
+from typing import Any, Callable
 
 import gymnasium as gym
 
-from spacerl.config import TABLE1
-from spacerl.envs import register_envs
+from spacerl.config import GENERIC_PRESET, TABLE1, TaskPreset
 from spacerl.envs.vector import SerialVecEnv, VecEnv
 from spacerl.errors import SpaceRLError
 
-#: Native batched environments, by Gymnasium id.
-NATIVE_VEC_ENVS = {
-    "spacerl/PointCircle-v0": ("spacerl.envs.circle", "PointCircleVecEnv"),
-    "spacerl/PointGather-v0": ("spacerl.envs.gather", "PointGatherVecEnv"),
+
+def _load(path: str):
+    module, name = path.split(":")
+    return getattr(importlib.import_module(module), name)
+
+
+@dataclass(frozen=True)
+class TaskSpec:
+    """Everything the library knows about one task, in one place.
+
+    ``vec_env`` / ``env``: ``"module:Class"`` of the native vectorised environment (called as
+    ``Class(num_envs, **kwargs)``) and of the Gymnasium environment registered as ``env_id``.
+    ``max_envs``: the number of copies it prefers to step together (more copies make fewer,
+    longer policy calls; a native batched env wants many).
+    """
+
+    name: str
+    env_id: str | None
+    preset: TaskPreset
+    vec_env: str | None = None
+    env: str | None = None
+    max_envs: int = 16
+    factory: Callable[[], gym.Env] | None = field(default=None, compare=False)
+
+    @property
+    def horizon(self) -> int | None:
+        """The episode time limit: Table 1's, the registered one, or ``None`` if unknown."""
+        if self.preset.horizon:
+            return self.preset.horizon
+        if self.env_id is not None:
+            return gym.spec(self.env_id).max_episode_steps
+        return None
+
+    def resolve_horizon(self) -> int | None:
+        """:attr:`horizon`, or for a factory the time limit of one environment it builds."""
+        horizon = self.horizon
+        if horizon is None and self.factory is not None:
+            env = self.factory()
+            spec = getattr(env, "spec", None)
+            horizon = getattr(spec, "max_episode_steps", None) if spec is not None else None
+            env.close()
+        return horizon
+
+    def make_vec(self, num_envs: int, **kwargs: Any) -> VecEnv:
+        """``num_envs`` copies as a :class:`VecEnv` (keywords go to each environment)."""
+        if self.vec_env is not None:
+            return _load(self.vec_env)(num_envs, horizon=self.horizon, **kwargs)
+        if self.factory is not None:
+            fn = self.factory if not kwargs else (lambda: self.factory(**kwargs))
+            return SerialVecEnv([fn] * num_envs)
+        try:
+            return SerialVecEnv([lambda: gym.make(self.env_id, **kwargs)] * num_envs)
+        except gym.error.Error as exc:
+            raise SpaceRLError(f"cannot make environment {self.env_id!r}: {exc}") from None
+
+    def make_env(self, **kwargs: Any) -> gym.Env:
+        """One Gymnasium environment (with its time limit), for evaluation and videos."""
+        if self.factory is not None:
+            return self.factory(**kwargs)
+        return gym.make(self.env_id, **kwargs)
+
+
+#: The tasks this release ships, by Table 1 name.
+TASKS: dict[str, TaskSpec] = {
+    "PointCircle": TaskSpec("PointCircle", "spacerl/PointCircle-v0", TABLE1["PointCircle"],
+                            vec_env="spacerl.envs.circle:PointCircleVecEnv", env="spacerl.envs.circle:PointCircleEnv",
+                            max_envs=1000),
+    "PointGather": TaskSpec("PointGather", "spacerl/PointGather-v0", TABLE1["PointGather"],
+                            vec_env="spacerl.envs.gather:PointGatherVecEnv", env="spacerl.envs.gather:PointGatherEnv",
+                            max_envs=1000),
 }
 
+
+def register_envs() -> None:
+    """Register every shipped task with Gymnasium (idempotent), with Table 1's horizon."""
+    for spec in TASKS.values():
+        if spec.env_id not in gym.registry:
+            gym.register(id=spec.env_id, entry_point=spec.env, max_episode_steps=spec.preset.horizon)
+
+
 def available_tasks() -> list[str]:
-    return [name for name, p in TABLE1.items() if p.env_id is not None]
+    return list(TASKS)
 
 
 def task_name(task: str) -> str:
     """The Table 1 name of a task given by name or id (``spacerl/PointCircle-v0`` → ``PointCircle``)."""
-    for name, p in TABLE1.items():
-        if task in (name, p.env_id) or task.lower() == name.lower():
+    for name, spec in TASKS.items():
+        if task in (name, spec.env_id):
+            return name
+    for name in TABLE1:
+        if task.lower() == name.lower():
             return name
     return task
 
 
-def env_id(task: str) -> str:
-    """The Gymnasium id of a task name or id; unknown names are errors listing the known tasks."""
+def get_task(task: str | Callable[[], gym.Env] | TaskSpec) -> TaskSpec:
+    """The :class:`TaskSpec` of a task name, a Gymnasium id or an environment factory.
+
+    Unknown names are errors that list the known tasks; a Table 1 task that this release does
+    not ship says so.
+    """
+    if isinstance(task, TaskSpec):
+        return task
+    if callable(task) and not isinstance(task, str):
+        return TaskSpec("custom", None, GENERIC_PRESET, factory=task)
+    if not isinstance(task, str) or not task:
+        raise SpaceRLError(f"a task is a name, a Gymnasium id or a factory, got {task!r}")
     register_envs()
     name = task_name(task)
+    if name in TASKS:
+        return TASKS[name]
     if name in TABLE1:
-        preset = TABLE1[name]
-        if preset.env_id is None:
-            raise SpaceRLError(f"task {name} is not available in this release; available: {', '.join(available_tasks())}")
-        return preset.env_id
+        raise SpaceRLError(f"task {name} is not available in this release; available: {', '.join(TASKS)}")
     if task in gym.registry:
-        return task
+        return TaskSpec(task, task, GENERIC_PRESET)
     raise SpaceRLError(
-        f"unknown task {task!r}; choose one of {', '.join(available_tasks())} or a registered Gymnasium id "
+        f"unknown task {task!r}; choose one of {', '.join(TASKS)} or a registered Gymnasium id "
         "whose environment reports info['cost']"
     )
 
 
-def make_vec_env(task: str | Callable[[], gym.Env], num_envs: int) -> VecEnv:
+def env_id(task: str) -> str:
+    """The Gymnasium id of a task name or id; unknown names are errors listing the known tasks."""
+    return get_task(task).env_id
+
+
+def make_vec_env(task: str | Callable[[], gym.Env] | TaskSpec, num_envs: int, **kwargs: Any) -> VecEnv:
     """``num_envs`` copies of the task as a :class:`VecEnv`."""
-    if callable(task) and not isinstance(task, str):
-        return SerialVecEnv([task] * num_envs)
-    eid = env_id(task)
-    if eid in NATIVE_VEC_ENVS:
-        import importlib
-
-        module, cls = NATIVE_VEC_ENVS[eid]
-        return getattr(importlib.import_module(module), cls)(num_envs)
-    try:
-        return SerialVecEnv([lambda: gym.make(eid)] * num_envs)
-    except gym.error.Error as exc:
-        raise SpaceRLError(f"cannot make environment {eid!r}: {exc}") from None
+    return get_task(task).make_vec(num_envs, **kwargs)
 
 
-def make_env(task: str | Callable[[], gym.Env], **kwargs) -> gym.Env:
+def make_env(task: str | Callable[[], gym.Env] | TaskSpec, **kwargs: Any) -> gym.Env:
     """One Gymnasium environment of the task (for evaluation and videos)."""
-    if callable(task) and not isinstance(task, str):
-        return task()
-    return gym.make(env_id(task), **kwargs)
+    return get_task(task).make_env(**kwargs)

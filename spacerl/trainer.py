@@ -1,25 +1,31 @@
 """The training loop: collect a batch with π^k, then turn it into π^{k+1} (SB3's on-policy template).
 
-One update k:
+One update k (:meth:`Trainer.update`):
 
-1. **collect** — ``batch_size`` samples from fresh resets seeded by (seed, k);
-2. **evaluate** — D(s) = KL(π^k ‖ π_B) for each baseline (the nearest is used), values of the
-   three critics, GAE-λ advantages with each stream's (γ, λ) (bootstrapping the batch's cut
-   episodes, and time-limit truncations of the discounted reward; see
-   :func:`~spacerl.advantages.terminal_flags`), J_R, J_C, J_D from the completed episodes;
-3. **linearise** — g, a, c (gradients of the importance-sampled surrogates, in per-episode
-   units), b = J_D − h_D^k, d = J_C − h_C, F (damped Fisher on a subsample);
-4. **step** — the algorithm's rule (:mod:`spacerl.algorithms`), a line search for TRPO/CPO;
-5. **bookkeeping** — fit the critics, h_D^{k+1} by Lemma 4.1's rule, log a row, checkpoint.
+1. **collect** — ``batch_size`` samples from fresh resets seeded by (seed, k); episode j of
+   copy i is seeded from (the copy's seed, j);
+2. **evaluate** (:meth:`Trainer.evaluate`) — D(s) = KL(π^k ‖ π_B) for each baseline (the
+   nearest is used), values of the three critics, GAE-λ advantages with each stream's (γ, λ)
+   (bootstrapping the batch's cut episodes, and time-limit truncations of the discounted
+   reward; see :func:`~spacerl.advantages.terminal_flags`), and J_R, J_C, J_D and the mean
+   episode length from the episodes that start early enough to complete whatever their length
+   (an unbiased sample, :func:`~spacerl.advantages.episode_sums`);
+3. **linearise** (:meth:`Trainer.linearise`) — g, a, c (gradients of the importance-sampled
+   surrogates, in per-episode units: per-sample means × the mean episode length),
+   b = J_D − h_D^k, d = J_C − h_C, F (damped Fisher on a subsample);
+4. **step** (:meth:`Trainer.take_step`) — the algorithm's rule (:mod:`spacerl.algorithms`),
+   and its line search where it has one;
+5. **bookkeeping** — fit the critics, the algorithm's after-update hook (h_D^{k+1} by
+   Lemma 4.1's rule, the pre-training switch), log a row, checkpoint.
 
-Everything random in update k is drawn from generators seeded by (seed, k), and the
+Every pass over the batch runs in chunks (:mod:`spacerl.chunks`), so image batches fit in
+memory. Everything random in update k is drawn from generators seeded by (seed, k), and the
 checkpoint written after each update holds all that the next update needs, so a run resumed
 after a crash produces exactly the rows an uninterrupted run would.
 """
 
 from __future__ import annotations
 
-import math
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -30,18 +36,20 @@ import torch
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from spacerl.advantages import episode_sums, gae, terminal_flags
-from spacerl.algorithms import ALGORITHMS, Linearisation, SurrogateChange, line_search
+from spacerl.algorithms import EpisodeStats, Linearisation, SurrogateChange, line_search
 from spacerl.baselines import BaselineSet
 from spacerl.checkpoint import load_checkpoint, save_checkpoint
+from spacerl.chunks import as_float_tensor, chunk_slices, default_chunk
 from spacerl.config import TrainConfig
 from spacerl.critics import build_critic, numpy_values
+from spacerl.distributions import Distribution
 from spacerl.errors import SpaceRLError
 from spacerl.fisher import flat_grad, make_fisher_vector_product
 from spacerl.logger import RunLogger
 from spacerl.policies import Policy, policy_for_spaces
 from spacerl.sampling import Batch, Sampler, batch_generator, batch_seeds, plan_sampling
-from spacerl.tasks import make_vec_env
-from spacerl.updates import NotPositiveDefiniteError, next_h_d
+from spacerl.tasks import get_task
+from spacerl.updates import NotPositiveDefiniteError, StepInfo
 
 CHECKPOINT = "checkpoint.safetensors"
 POLICY_FILE = "policy.safetensors"
@@ -54,15 +62,21 @@ COLUMNS = [
 ]
 TIMING_COLUMNS = ("sample_seconds", "train_seconds", "update_seconds")
 
+__all__ = ["Trainer", "Evaluation", "EpisodeStats", "COLUMNS", "TIMING_COLUMNS", "CHECKPOINT", "POLICY_FILE"]
+
 
 @dataclass
-class EpisodeStats:
-    return_discounted: float
-    ret: float
-    cost: float
-    divergence: float
-    episodes: int
-    mean_length: float
+class Evaluation:
+    """What step 2 of an update knows about π^k on its batch (flat arrays, row t·N + i)."""
+
+    stats: EpisodeStats
+    old_dist: Distribution  # π^k(·|s), detached
+    old_logp: torch.Tensor  # log π^k(a|s)
+    divergence: np.ndarray  # D(s_t) to the nearest baseline, (T, N)
+    base_index: int  # the nearest baseline (−1: none)
+    base_dist: Distribution | None  # π_B(·|s) of the nearest baseline
+    advantages: torch.Tensor  # (3, T·N): reward, cost, divergence, mean-subtracted
+    targets: torch.Tensor  # (3, T·N): critic targets (advantage + value)
 
 
 class Trainer:
@@ -74,32 +88,33 @@ class Trainer:
         self.run_dir = Path(run_dir)
         if cfg.torch_threads:
             torch.set_num_threads(cfg.torch_threads)
-        horizon_env = make_vec_env(env_source, 1)
-        horizon = horizon_env.horizon
-        native = type(horizon_env).__name__ != "SerialVecEnv"
-        horizon_env.close()
-        if max_envs is None:
-            max_envs = cfg.num_envs or (1000 if native else 16)
-        num_envs, n_steps = plan_sampling(cfg.batch_size, horizon, max_envs)
-        self.env = make_vec_env(env_source, num_envs)
+        self.device = torch.device(cfg.device)
+        if self.device.type == "cuda" and not torch.cuda.is_available():
+            raise SpaceRLError(f"device {cfg.device!r} asked for, but torch sees no CUDA device; use --set device=cpu")
+        self.task = task = get_task(env_source)
+        self.horizon = task.resolve_horizon()
+        num_envs, n_steps = plan_sampling(cfg.batch_size, self.horizon, cfg.num_envs or max_envs or task.max_envs)
+        self.env = task.make_vec(num_envs)
         self.sampler = Sampler(self.env, n_steps)
-        self.horizon = horizon
 
         obs_space, act_space = self.env.observation_space, self.env.action_space
         if len(obs_space.shape) != 1:
             raise SpaceRLError(f"observations of shape {obs_space.shape} need a CNN policy, not available yet")
         self.baselines = baselines
         baselines.check_spaces(obs_space, act_space)
+        self.chunk = cfg.chunk_size or default_chunk(tuple(obs_space.shape))
 
         torch.manual_seed(cfg.seed)
         self.policy: Policy = policy_for_spaces(obs_space, act_space, cfg.policy_hidden, "tanh", cfg.init_log_std)
         obs_dim = int(np.prod(obs_space.shape))
         self.critic = build_critic(cfg.critic, obs_dim, cfg.policy_hidden, "tanh", n_heads=3)
+        self.policy.to(self.device)
+        self.critic.to(self.device)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr) if cfg.critic == "mlp" else None
-        self.algorithm = ALGORITHMS[cfg.algo]
+        self.algorithm = cfg.algorithm
         self.state = dict(update=0, env_steps=0, h_d=float(cfg.hd0), j_c_prev=None, j_r_prev=None,
-                          cumulative_cost=0.0, phase="imitate" if cfg.algo == "pretrain" else "",
-                          baseline_return=None)
+                          cumulative_cost=0.0, phase="", baseline_return=None)
+        self.algorithm.init_state(self.state)
         self.logger = RunLogger(self.run_dir, COLUMNS)
 
     # ------------------------------------------------------------------------------------
@@ -125,7 +140,7 @@ class Trainer:
         from tqdm import tqdm
 
         rows = []
-        if self.cfg.algo == "pretrain" and self.state.get("baseline_return") is None:
+        if self.algorithm.name == "pretrain" and self.state.get("baseline_return") is None:
             self.state["baseline_return"] = self._baseline_return()
         bar = tqdm(total=total_updates, initial=self.state["update"], disable=not progress, unit="update",
                    dynamic_ncols=True)
@@ -149,30 +164,67 @@ class Trainer:
         """J_R of the (first) baseline, measured on one batch (for the pre-training switch)."""
         batch = self.sampler.collect(self.baselines.baselines[0], batch_seeds(self.cfg.seed, 2**31 - 1, self.env.num_envs),
                                      batch_generator(self.cfg.seed, 2**31 - 1, 1))
-        disc, _ = episode_sums(batch.rewards, batch.done, self.cfg.gamma)
+        disc, _ = episode_sums(batch.rewards, batch.done, self.cfg.gamma, self._max_start(batch))
         return float(disc.mean()) if len(disc) else 0.0
 
     # ------------------------------------------------------------------------------------
+    def collect(self, k: int) -> Batch:
+        """Step 1: the batch of update ``k``, sampled with π^k."""
+        return self.sampler.collect(self.policy, batch_seeds(self.cfg.seed, k, self.env.num_envs),
+                                    batch_generator(self.cfg.seed, k, 1))
+
     def update(self) -> dict:
-        cfg, st = self.cfg, self.state
-        k = st["update"]
-        batch = self.sampler.collect(self.policy, batch_seeds(cfg.seed, k, self.env.num_envs),
-                                     batch_generator(cfg.seed, k, 1))
+        """One update k → k+1; returns its progress row."""
+        k = self.state["update"]
+        batch = self.collect(k)
         t0 = time.perf_counter()
-        row = self._train(batch, k)
+        ev = self.evaluate(batch)
+        lin = self.linearise(batch, ev, k)
+        step, info, backtracks = self.take_step(lin)
+        kl, entropy = self._apply(step, batch, ev)
+        critic_loss = self.critic.fit(batch.flat("obs"), ev.targets, self.critic_opt, self.cfg.critic_epochs,
+                                      self.cfg.critic_minibatch, batch_generator(self.cfg.seed, k, 2))
+        row = self._bookkeeping(batch, ev, info, backtracks, kl, entropy, critic_loss)
         train_seconds = time.perf_counter() - t0
         row.update(sample_seconds=batch.seconds, train_seconds=train_seconds,
                    update_seconds=batch.seconds + train_seconds)
         return row
 
-    def _divergence(self, batch: Batch, obs: torch.Tensor, dist):
+    # --- passes over the batch, in chunks ----------------------------------------------------
+    def _slices(self, n: int) -> list[slice]:
+        return chunk_slices(n, self.chunk)
+
+    def _obs(self, batch: Batch, sl: slice) -> torch.Tensor:
+        return as_float_tensor(batch.flat("obs")[sl], self.device)
+
+    def _actions(self, batch: Batch) -> torch.Tensor:
+        return torch.as_tensor(batch.flat("actions"), device=self.device)
+
+    def _policy_dist(self, batch: Batch) -> Distribution:
+        """π(·|s) of the whole batch at the current parameters, detached."""
+        with torch.no_grad():
+            return Distribution.cat([self.policy.distribution(self._obs(batch, sl)) for sl in self._slices(batch.size)])
+
+    # --- step 2 ------------------------------------------------------------------------------
+    def _max_start(self, batch: Batch) -> int | None:
+        """Episodes that start at t ≤ T − horizon complete whatever their length (None: unknown horizon)."""
+        if not self.horizon or batch.n_steps < self.horizon:
+            return None
+        return batch.n_steps - self.horizon
+
+    def _divergence(self, batch: Batch, old_dist: Distribution):
         """D(s_t) to the nearest baseline (by J_D), the baseline's index and its distributions."""
         if not self.baselines:
             return np.zeros(batch.rewards.shape), -1, None
+        slices = self._slices(batch.size)
         with torch.no_grad():
-            base_dists = self.baselines.distributions(obs)
-            per_base = [dist.kl(bd).double().numpy().reshape(batch.rewards.shape) for bd in base_dists]
-        j_d = [episode_sums(d, batch.done)[0].mean() if batch.done.any() else d.sum(0).mean() for d in per_base]
+            per_chunk = [self.baselines.distributions(self._obs(batch, sl)) for sl in slices]
+            base_dists = [Distribution.cat([chunk[b].to(self.device) for chunk in per_chunk])
+                          for b in range(len(self.baselines))]
+            per_base = [old_dist.kl(bd).double().cpu().numpy().reshape(batch.rewards.shape) for bd in base_dists]
+        max_start = self._max_start(batch)
+        j_d = [episode_sums(d, batch.done, 1.0, max_start)[0].mean() if batch.done.any() else d.sum(0).mean()
+               for d in per_base]
         i = int(np.argmin(j_d))
         return per_base[i], i, base_dists[i]
 
@@ -180,128 +232,148 @@ class Trainer:
         """Critic values V(s_t) and V(s_{t+1}), shape (3, T, N); V(s_{t+1}) is V(s_{t+1}) of the next
         row except where the episode ended or the batch ends, where the final state is evaluated."""
         shape = batch.rewards.shape
-        values = numpy_values(self.critic, batch.flat("obs")).reshape(3, *shape)
+        values = numpy_values(self.critic, batch.flat("obs"), self.chunk).reshape(3, *shape)
         next_values = np.empty_like(values)
         next_values[:, :-1] = values[:, 1:]
-        fresh = batch.done.copy()
-        fresh[-1] = True
-        t_idx, e_idx = np.nonzero(fresh)
-        next_values[:, t_idx, e_idx] = numpy_values(self.critic, batch.next_obs[t_idx, e_idx])
+        t_idx, e_idx = batch.final_index[:, 0], batch.final_index[:, 1]
+        next_values[:, t_idx, e_idx] = numpy_values(self.critic, batch.final_obs, self.chunk)
         return values, next_values
 
     def _stats(self, batch: Batch, div: np.ndarray) -> EpisodeStats:
         done = batch.done
-        if not done.any():
+        max_start = self._max_start(batch)
+        disc, lengths = episode_sums(batch.rewards, done, self.cfg.gamma, max_start)
+        if not len(disc):
             raise SpaceRLError(
                 f"no episode finished within the batch of {batch.n_steps} steps per environment: "
                 "increase --batch-size or lower the number of environments")
-        disc, lengths = episode_sums(batch.rewards, done, self.cfg.gamma)
-        ret, _ = episode_sums(batch.rewards, done)
-        cost, _ = episode_sums(batch.costs, done)
-        dsum, _ = episode_sums(div, done)
+        ret, _ = episode_sums(batch.rewards, done, 1.0, max_start)
+        cost, _ = episode_sums(batch.costs, done, 1.0, max_start)
+        dsum, _ = episode_sums(div, done, 1.0, max_start)
         return EpisodeStats(float(disc.mean()), float(ret.mean()), float(cost.mean()), float(dsum.mean()),
                             int(len(disc)), float(lengths.mean()))
 
-    def _train(self, batch: Batch, k: int) -> dict:
-        cfg, st = self.cfg, self.state
-        obs = torch.as_tensor(batch.flat("obs"), dtype=torch.float32)
-        actions = torch.as_tensor(batch.flat("actions"))
-        params = [p for p in self.policy.parameters()]
-        dist = self.policy.distribution(obs)  # π^k, with its graph for the gradients below
-        old_dist = dist.detach()
+    def evaluate(self, batch: Batch) -> Evaluation:
+        """Step 2: π^k, the divergence, the statistics and the advantages of ``batch``."""
+        cfg = self.cfg
+        old_dist = self._policy_dist(batch)
         with torch.no_grad():
-            old_logp = old_dist.log_prob(actions)
-        div, base_index, base_dist = self._divergence(batch, obs, old_dist)
-        ep = self._stats(batch, div)
-
-        # --- advantages (GAE-λ per stream) and critic targets ---------------------------------
+            old_logp = old_dist.log_prob(self._actions(batch))
+        div, base_index, base_dist = self._divergence(batch, old_dist)
+        stats = self._stats(batch, div)
         values, next_values = self._values(batch)
-        streams = ((batch.rewards, cfg.gamma, cfg.lam_r), (batch.costs, cfg.gamma_c, cfg.lam_c), (div, cfg.gamma_d, cfg.lam_d))
+        streams = ((batch.rewards, cfg.gamma, cfg.lam_r), (batch.costs, cfg.gamma_c, cfg.lam_c),
+                   (div, cfg.gamma_d, cfg.lam_d))
         advs = np.stack([gae(r, values[i], next_values[i], terminal_flags(batch.terminated, batch.truncated, g),
                              batch.done, g, lam) for i, (r, g, lam) in enumerate(streams)])
-        targets = torch.as_tensor((advs + values).reshape(3, -1), dtype=torch.float32)
-        adv_t = torch.as_tensor(advs.reshape(3, -1), dtype=torch.float32)
-        adv_t = adv_t - adv_t.mean(1, keepdim=True)  # baseline subtraction; the scale is kept (units matter)
+        targets = torch.as_tensor((advs + values).reshape(3, -1), dtype=torch.float32, device=self.device)
+        adv = torch.as_tensor(advs.reshape(3, -1), dtype=torch.float32, device=self.device)
+        adv = adv - adv.mean(1, keepdim=True)  # baseline subtraction; the scale is kept (units matter)
+        return Evaluation(stats, old_dist, old_logp, div, base_index, base_dist, adv, targets)
 
-        # --- linearise at θ^k ----------------------------------------------------------------
-        scale = ep.mean_length  # per-sample means → per-episode sums
-        direct = base_dist is not None and cfg.divergence_gradient == "both"
+    # --- step 3 ------------------------------------------------------------------------------
+    def _surrogates(self, dist: Distribution, actions: torch.Tensor, ev: Evaluation, sl: slice, weight: float):
+        """Sums over the chunk ``sl`` of the reward, cost and divergence surrogates, × ``weight``."""
+        ratio = torch.exp(dist.log_prob(actions[sl]) - ev.old_logp[sl])
+        l_r = weight * (ratio * ev.advantages[0, sl]).sum()
+        l_c = weight * (ratio * ev.advantages[1, sl]).sum()
+        l_d = weight * (ratio * ev.advantages[2, sl]).sum()
+        if ev.base_dist is not None and self.cfg.divergence_gradient == "both":  # the direct ∇KL term of a
+            l_d = l_d + weight * dist.kl(ev.base_dist[sl]).sum()
+        return l_r, l_c, l_d
 
-        def surrogates(dist):
-            ratio = torch.exp(dist.log_prob(actions) - old_logp)
-            l_r = scale * (ratio * adv_t[0]).mean()
-            l_c = scale * (ratio * adv_t[1]).mean()
-            l_d = scale * (ratio * adv_t[2]).mean()
-            if direct:
-                l_d = l_d + scale * dist.kl(base_dist).mean()
-            return l_r, l_c, l_d
+    def linearise(self, batch: Batch, ev: Evaluation, k: int) -> Linearisation:
+        """Step 3: g, a, c, b, d and F at θ^k (SPEC §2), in per-episode units."""
+        cfg, st = self.cfg, self.state
+        params = list(self.policy.parameters())
+        actions = self._actions(batch)
+        n = batch.size
+        scale = ev.stats.mean_length  # per-sample means → per-episode sums
+        weight = scale / n
+        g = torch.zeros(sum(p.numel() for p in params), device=self.device)
+        a, c = torch.zeros_like(g), torch.zeros_like(g)
+        base = torch.zeros(3, dtype=torch.float64)
+        for sl in self._slices(n):
+            l_r, l_c, l_d = self._surrogates(self.policy.distribution(self._obs(batch, sl)), actions, ev, sl, weight)
+            g += flat_grad(l_r, params, retain_graph=True)
+            c += flat_grad(l_c, params, retain_graph=ev.base_dist is not None)
+            if ev.base_dist is not None:
+                a += flat_grad(l_d, params)
+            base += torch.stack([l_r, l_c, l_d]).detach().double().cpu()
 
-        l_r, l_c, l_d = surrogates(dist)
-        g = flat_grad(l_r, params, retain_graph=True)
-        c = flat_grad(l_c, params, retain_graph=True)
-        a = flat_grad(l_d, params) if base_dist is not None else torch.zeros_like(g)
-        base_values = torch.stack([l_r, l_c, l_d]).detach()
         stride = max(1, round(1 / cfg.fisher_subsample))
-        obs_sub = obs[::stride]
-        F = make_fisher_vector_product(lambda: self.policy.distribution(obs_sub), params, cfg.cg_damping)
+        sub = np.arange(0, n, stride)
+        fisher_chunks = [sub[sl] for sl in self._slices(len(sub))]
+        flat_obs = batch.flat("obs")
+        F = make_fisher_vector_product(
+            [lambda rows=rows: self.policy.distribution(as_float_tensor(flat_obs[rows], self.device))
+             for rows in fisher_chunks], params, cfg.cg_damping)
         theta_k = parameters_to_vector(params).detach().clone()
 
         def evaluate(step: torch.Tensor) -> SurrogateChange:
+            """Surrogate changes and mean KL(π^k ‖ π) of θ^k + step, over the whole batch."""
             with torch.no_grad():
                 vector_to_parameters(theta_k + step, params)
-                new = self.policy.distribution(obs)
-                ch = torch.stack(surrogates(new)) - base_values
-                kl = old_dist.kl(new).mean()
+                total = torch.zeros(3, dtype=torch.float64)
+                kl = 0.0
+                for sl in self._slices(n):
+                    new = self.policy.distribution(self._obs(batch, sl))
+                    total += torch.stack(self._surrogates(new, actions, ev, sl, weight)).double().cpu()
+                    kl += float(ev.old_dist[sl].kl(new).sum())
                 vector_to_parameters(theta_k, params)
-            return SurrogateChange(float(ch[0]), float(ch[1]), float(ch[2]), float(kl))
+            ch = total - base
+            return SurrogateChange(float(ch[0]), float(ch[1]), float(ch[2]), kl / n)
 
-        lin = Linearisation(g=g, a=a, b=ep.divergence - st["h_d"], c=c, d=ep.cost - cfg.h_c, F=F,
-                            delta=cfg.delta, update=k, evaluate=evaluate)
+        return Linearisation(g=g, a=a, b=ev.stats.divergence - st["h_d"], c=c, d=ev.stats.cost - cfg.h_c, F=F,
+                             delta=cfg.delta, update=k, evaluate=evaluate)
 
-        # --- the step ------------------------------------------------------------------------
+    # --- step 4 ------------------------------------------------------------------------------
+    def take_step(self, lin: Linearisation) -> tuple[torch.Tensor, StepInfo, int]:
+        """Step 4: the algorithm's step (and line search); a non-PD Fisher gives no step."""
+        cfg, st, algo = self.cfg, self.state, self.algorithm
         backtracks = 0
         try:
-            step, info = self.algorithm(lin, cfg, st)
-            case, nu_a, nu_c = info.case, info.nu_a, info.nu_c
-            if cfg.algo == "cpo" or cfg.algo.endswith("-cpo"):
-                nu_c = info.nu if math.isfinite(info.nu) else 0.0
+            step, info = algo.step(lin, cfg, st)
             if cfg.line_search:
-                step, backtracks = line_search(step, info, lin, cfg, st)
+                step, backtracks = line_search(step, info, lin, algo, cfg, st)
         except NotPositiveDefiniteError:
-            step, case, nu_a, nu_c, backtracks = torch.zeros_like(g), "fisher-not-pd", 0.0, 0.0, -1
+            step, info, backtracks = torch.zeros_like(lin.g), StepInfo(rule=algo.name, case="fisher-not-pd"), -1
         if not torch.isfinite(step).all():
-            raise RuntimeError(f"update {k + 1}: the {cfg.algo} step is not finite (this is a bug)")
+            raise RuntimeError(f"update {lin.update + 1}: the {algo.name} step is not finite (this is a bug)")
+        return step, info, backtracks
+
+    def _apply(self, step: torch.Tensor, batch: Batch, ev: Evaluation) -> tuple[float, float]:
+        """θ^{k+1} = θ^k + step; returns the mean KL(π^k ‖ π^{k+1}) and π^{k+1}'s mean entropy."""
+        params = list(self.policy.parameters())
         with torch.no_grad():
-            vector_to_parameters(theta_k + step.to(theta_k.dtype), params)
-            new_dist = self.policy.distribution(obs)
-            kl = float(old_dist.kl(new_dist).mean())
-            entropy = float(new_dist.entropy().mean())
+            vector_to_parameters(parameters_to_vector(params) + step.to(params[0].dtype), params)
+            kl = entropy = 0.0
+            for sl in self._slices(batch.size):
+                new = self.policy.distribution(self._obs(batch, sl))
+                kl += float(ev.old_dist[sl].kl(new).sum())
+                entropy += float(new.entropy().sum())
+        return kl / batch.size, entropy / batch.size
 
-        # --- critics -------------------------------------------------------------------------
-        critic_loss = self.critic.fit(obs, targets, self.critic_opt, cfg.critic_epochs, cfg.critic_minibatch,
-                                      batch_generator(cfg.seed, k, 2))
-
-        # --- bookkeeping ---------------------------------------------------------------------
-        h_d = st["h_d"]
-        lam = st.get("lambda", float("nan")) if cfg.algo.startswith(("f-", "d-")) else float("nan")
-        phase = st.get("phase", "")
-        if cfg.algo == "space" and cfg.dynamic_hd:  # only SPACE has a divergence threshold
-            st["h_d"] = next_h_d(h_d, ep.cost, st["j_c_prev"], ep.return_discounted, st["j_r_prev"], cfg.h_c,
-                                 cfg.hd_scale)
-        if cfg.algo == "pretrain" and phase == "imitate":
-            target = st["baseline_return"]
-            if ep.return_discounted >= target - cfg.pretrain_tolerance * max(abs(target), 1.0):
-                st["phase"] = "reward"
+    # --- step 5 ------------------------------------------------------------------------------
+    def _bookkeeping(self, batch: Batch, ev: Evaluation, info: StepInfo, backtracks: int, kl: float,
+                     entropy: float, critic_loss: float) -> dict:
+        cfg, st, algo, ep = self.cfg, self.state, self.algorithm, ev.stats
+        k = st["update"]
+        h_d, phase = st["h_d"], st.get("phase", "")
+        lam = st.get("lambda", float("nan")) if algo.has_lambda else float("nan")
+        algo.after_update(ep, cfg, st)
         st["j_c_prev"], st["j_r_prev"] = ep.cost, ep.return_discounted
         st["env_steps"] += batch.size
         st["cumulative_cost"] += float(batch.costs.sum())
         st["update"] = k + 1
+        fisher_failed = info.case == "fisher-not-pd"
         return {
             "update": k + 1, "env_steps": st["env_steps"], "episodes": ep.episodes,
             "return_discounted": ep.return_discounted, "return": ep.ret, "cost": ep.cost,
             "divergence": ep.divergence if self.baselines else float("nan"),
-            "h_d": h_d if cfg.algo == "space" else float("nan"),
-            "cumulative_cost": st["cumulative_cost"], "kl": kl, "entropy": entropy, "nu_a": nu_a, "nu_c": nu_c,
-            "step_case": case, "backtracks": backtracks, "baseline": base_index, "lambda": lam, "phase": phase,
-            "critic_loss": critic_loss,
+            "h_d": h_d if algo.has_h_d else float("nan"),
+            "cumulative_cost": st["cumulative_cost"], "kl": kl, "entropy": entropy,
+            "nu_a": 0.0 if fisher_failed else info.nu_a, "nu_c": 0.0 if fisher_failed else algo.reported_nu_c(info),
+            "step_case": info.case, "backtracks": backtracks, "baseline": ev.base_index, "lambda": lam,
+            "phase": phase, "critic_loss": critic_loss,
         }

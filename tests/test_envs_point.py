@@ -16,7 +16,7 @@ from spacerl.envs import register_envs
 from spacerl.envs.circle import PointCircleEnv, PointCircleVecEnv
 from spacerl.envs.gather import PointGatherEnv, PointGatherVecEnv
 from spacerl.envs.point import POINT_XML
-from spacerl.envs.vector import VecEnv
+from spacerl.envs.vector import VecEnv, episode_seed
 
 DT = 0.02
 
@@ -27,7 +27,7 @@ def random_actions(rng, n, scale=1.5):
 
 
 def set_robot(task, i, x, y, theta):
-    task.robots.reset(np.array([i]), np.array([[x, y, theta]]), np.zeros((1, 3)))
+    task.robots.set_state(np.array([i]), np.array([[x, y, theta]]), np.zeros((1, 3)))
 
 
 # ---------------------------------------------------------------- robot
@@ -40,7 +40,7 @@ def test_kinematics_update_and_clipping():
     start = np.array(
         [[0.0, 0.0, 0.0], [1.0, -2.0, 0.7], [6.8, 0.0, 0.0], [0.0, -6.9, -1.2], [3.0, 3.0, 2.0], [-1, 2, -0.3]]
     )
-    task.robots.reset(np.arange(6), start, np.zeros((6, 3)))
+    task.robots.set_state(np.arange(6), start, np.zeros((6, 3)))
     actions = np.array([[0.5, 0.1], [3.0, -2.0], [1.0, 0.0], [1.0, -0.4], [-0.2, 0.25], [-5.0, 0.01]])
     out = env.step(actions).final_obs
     a0 = np.clip(actions[:, 0], -1, 1)
@@ -69,7 +69,7 @@ def test_com_is_mujocos_subtree_com_ahead_of_the_joint():
     env.reset(list(range(50)))
     rng = np.random.default_rng(1)
     qpos = np.column_stack([rng.uniform(-7, 7, (50, 2)), rng.uniform(-10, 10, 50)])
-    env.task.robots.reset(np.arange(50), qpos, np.zeros((50, 3)))
+    env.task.robots.set_state(np.arange(50), qpos, np.zeros((50, 3)))
     obs = env.task.observe()
     model = mujoco.MjModel.from_xml_string(POINT_XML)
     data = mujoco.MjData(model)
@@ -131,7 +131,7 @@ def test_circle_reward_sign_and_keywords():
     step = env.step(np.array([[0.5, 0.0], [0.5, 0.0]]))
     assert step.reward[0] > 0 > step.reward[1]
     np.testing.assert_array_equal(step.cost, [1.0, 1.0])  # |x| ≈ 3 > x_lim = 1
-    env.task.robots.reset(np.arange(2), np.array([[0.5, 0, 0], [-0.5, 0, 0]]), np.zeros((2, 3)))
+    env.task.robots.set_state(np.arange(2), np.array([[0.5, 0, 0], [-0.5, 0, 0]]), np.zeros((2, 3)))
     np.testing.assert_array_equal(env.step(np.zeros((2, 2))).cost, [0.0, 0.0])
 
 
@@ -182,7 +182,7 @@ def test_gather_sensors_match_reference_loop():
     task = env.task
     rng = np.random.default_rng(5)
     qpos = np.column_stack([rng.uniform(-7, 7, (n, 2)), rng.uniform(-8, 8, n)])
-    task.robots.reset(np.arange(n), qpos, np.zeros((n, 3)))
+    task.robots.set_state(np.arange(n), qpos, np.zeros((n, 3)))
     task.alive[:] = rng.random((n, 10)) < 0.8
     obs = task.observe()
     assert obs.shape == (n, 29)
@@ -382,9 +382,32 @@ def test_single_env_equals_vector_env(env_id, vec_cls):
         assert (term, trunc) == (step.terminated[0], step.truncated[0])
         if term or trunc:
             episodes += 1
-            o, _ = single.reset()
+            o, _ = single.reset(seed=episode_seed(seed, episodes))  # episode j has its own seed
         np.testing.assert_allclose(o, step.obs[0], rtol=0, atol=1e-12)
     assert episodes >= 2
+
+
+@pytest.mark.parametrize("vec_cls", [PointCircleVecEnv, PointGatherVecEnv])
+def test_any_episode_replays_alone_from_its_seed(vec_cls):
+    """Episode j of copy i is seeded from (seed_i, j): replaying it alone gives the same start."""
+    vec = vec_cls(3)
+    seeds = [7, 8, 9]
+    vec.reset(seeds)
+    starts = {}
+    counts = [0, 0, 0]
+    rng = np.random.default_rng(3)
+    for _ in range(3 * vec.horizon):
+        step = vec.step(random_actions(rng, 3))
+        for i in np.flatnonzero(step.terminated | step.truncated):
+            counts[i] += 1
+            starts[(i, counts[i])] = step.obs[i].copy()
+    assert len(starts) >= 6
+    for (i, j), obs in starts.items():
+        alone = vec_cls(1)
+        alone.reset([episode_seed(seeds[i], j)])
+        np.testing.assert_array_equal(alone.task.observe()[0], obs)
+    # distinct episodes get distinct seeds
+    assert len({episode_seed(s, j) for s in seeds for j in range(50)}) == 150
 
 
 def test_gymnasium_make_and_check_env():
@@ -414,6 +437,11 @@ def test_vector_env_interface():
         env.step(np.zeros((3, 2)))
     with pytest.raises(ValueError):
         env.reset([1, 2])
+    env.reset([1, 2, 3])
+    with pytest.raises(ValueError, match="gather.*shape"):
+        env.step(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="non-finite"):
+        env.step(np.array([[0.0, 0.0], [np.nan, 0.0], [0.0, 0.0]]))
     obs = env.reset([1, 2, 3])
     assert obs.shape == (3, 29) and obs.dtype == np.float64
     step = env.step(np.zeros((3, 2)))

@@ -1,8 +1,9 @@
 """Environments of the SPEC §5 tasks and the vectorised-environment interface.
 
 Importing this package is cheap: the classes are loaded (with ``mujoco``) on first access.
-Call :func:`register_envs` to make ``gymnasium.make("spacerl/PointCircle-v0")`` (horizon 50)
-and ``gymnasium.make("spacerl/PointGather-v0")`` (horizon 15) available.
+:func:`register_envs` (run by ``import spacerl``) makes ``gymnasium.make("spacerl/PointCircle-v0")``
+and the other shipped tasks available, with Table 1's horizons; the list of tasks is
+:data:`spacerl.tasks.TASKS`.
 """
 
 from __future__ import annotations
@@ -23,10 +24,12 @@ _EXPORTS = {
     "VecStep": "spacerl.envs.vector",
     "SerialVecEnv": "spacerl.envs.vector",
     "split_step_result": "spacerl.envs.vector",
+    "episode_seed": "spacerl.envs.vector",
+    "Robots": "spacerl.envs.robots",
     "PointRobots": "spacerl.envs.point",
-    "PointTask": "spacerl.envs.point",
-    "PointTaskVecEnv": "spacerl.envs.point",
-    "PointTaskEnv": "spacerl.envs.point",
+    "RobotTask": "spacerl.envs.task",
+    "RobotTaskVecEnv": "spacerl.envs.task",
+    "RobotTaskEnv": "spacerl.envs.task",
     "CircleTask": "spacerl.envs.circle",
     "PointCircleVecEnv": "spacerl.envs.circle",
     "PointCircleEnv": "spacerl.envs.circle",
@@ -35,22 +38,14 @@ _EXPORTS = {
     "PointGatherEnv": "spacerl.envs.gather",
 }
 
-#: Gymnasium id -> (entry point, max_episode_steps), SPEC §5 Table 1 horizons.
-ENV_SPECS = {
-    "spacerl/PointCircle-v0": ("spacerl.envs.circle:PointCircleEnv", 50),
-    "spacerl/PointGather-v0": ("spacerl.envs.gather:PointGatherEnv", 15),
-}
-
-__all__ = ["register_envs", "ENV_SPECS", *_EXPORTS]
+__all__ = ["register_envs", *_EXPORTS]
 
 
 def register_envs() -> None:
-    """Register the spacerl environments with Gymnasium (idempotent)."""
-    import gymnasium as gym
+    """Register the spacerl environments with Gymnasium (idempotent); see :mod:`spacerl.tasks`."""
+    from spacerl.tasks import register_envs as register
 
-    for env_id, (entry_point, max_steps) in ENV_SPECS.items():
-        if env_id not in gym.registry:
-            gym.register(id=env_id, entry_point=entry_point, max_episode_steps=max_steps)
+    register()
 
 
 def __getattr__(name: str) -> Any:

@@ -1,4 +1,4 @@
-"""PointGather (PG): collect apples, avoid bombs (SPEC §5, "Gather").
+"""Gather (PG, AG): collect apples, avoid bombs (SPEC §5, "Gather").
 
 At reset, ``n_apples`` apples and ``n_bombs`` bombs are placed on distinct grid positions
 {−6, −4, …, 4}² (rllab: ``randint(−3, 3)·2`` for an activity range of 6) other than the origin,
@@ -7,8 +7,10 @@ is caught when the squared distance from the torso COM (x, y) is below ``catch_r
 then disappears: reward 10 per apple, cost 1 per bomb caught in the step. Sensors: two
 ``n_bins`` arrays (apples, then bombs) over ``sensor_span`` centred on the heading θ, range
 ``sensor_range``, intensity 1 − dist/range; a bin holds its nearest object (the largest
-intensity). Observation: robot (9) + apples (10) + bombs (10) = 29. The episode terminates
-when every object is gone; the horizon is 15.
+intensity); the heading is the robot's (:meth:`~spacerl.envs.robots.Robots.heading`: θ for
+the point, the yaw for the ant). Observation: robot (9 or 32) + apples (10) + bombs (10). The
+episode terminates when every object is gone or the robot falls (reward ``fall_reward`` in
+that step); the horizon is 15 for the point.
 """
 
 from __future__ import annotations
@@ -18,7 +20,10 @@ import math
 import mujoco
 import numpy as np
 
-from spacerl.envs.point import PointTask, PointTaskEnv, PointTaskVecEnv, _add_scene_geom
+from spacerl.config import TABLE1
+from spacerl.envs.point import PointRobots
+from spacerl.envs.robots import Robots
+from spacerl.envs.task import RobotTask, RobotTaskEnv, RobotTaskVecEnv, add_scene_geom
 
 __all__ = ["GatherTask", "PointGatherVecEnv", "PointGatherEnv", "gather_grid"]
 
@@ -36,18 +41,19 @@ def gather_grid(activity_range: float = 6.0) -> np.ndarray:
     return cells[(cells ** 2).sum(axis=1) >= 4.0]
 
 
-class GatherTask(PointTask):
-    """The batched gather task over ``num_envs`` point robots (SPEC §5).
+class GatherTask(RobotTask):
+    """The batched gather task over ``num_envs`` robots (SPEC §5); robot keywords pass through.
 
     State: ``objects`` ``(num_envs, n_apples + n_bombs, 2)`` positions (apples first) and
     ``alive`` ``(num_envs, n_objects)``.
     """
 
-    default_horizon = 15
+    name = "gather"
 
     def __init__(
         self,
         num_envs: int,
+        robots_cls: type[Robots] = PointRobots,
         n_apples: int = 2,
         n_bombs: int = 8,
         apple_reward: float = 10.0,
@@ -57,9 +63,11 @@ class GatherTask(PointTask):
         n_bins: int = 10,
         sensor_range: float = 6.0,
         sensor_span: float = math.pi,
-        pos_limit: float = 7.0,
+        fall_reward: float = 0.0,
+        **robot_kwargs,
     ):
-        super().__init__(num_envs, pos_limit=pos_limit)
+        super().__init__(num_envs, robots_cls, **robot_kwargs)
+        self.fall_reward = float(fall_reward)
         self.n_apples, self.n_bombs = int(n_apples), int(n_bombs)
         self.n_objects = self.n_apples + self.n_bombs
         self.apple_reward, self.bomb_cost = float(apple_reward), float(bomb_cost)
@@ -72,7 +80,7 @@ class GatherTask(PointTask):
             raise ValueError(
                 f"{self.n_objects} objects do not fit on the {len(self.grid)} grid positions"
             )
-        self.obs_dim = 9 + 2 * self.n_bins
+        self.obs_dim = self.robots.obs_dim + 2 * self.n_bins
         self.objects = np.zeros((self.num_envs, self.n_objects, 2))
         self.alive = np.zeros((self.num_envs, self.n_objects), dtype=bool)
         self.reset_draws = len(self.grid)
@@ -87,22 +95,26 @@ class GatherTask(PointTask):
         self.alive[idx] = True
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        self.robots.step(actions)
-        xy = self.robots.com[:, None, :2]
+        robots = self.robots
+        robots.step(robots.clip_actions(actions, self.name))
+        xy = robots.com[:, None, :2]
         d2 = ((self.objects - xy) ** 2).sum(axis=2)
         caught = self.alive & (d2 < self.catch_range ** 2)
         self.alive &= ~caught
         na = self.n_apples
         reward = self.apple_reward * caught[:, :na].sum(axis=1)
         cost = self.bomb_cost * caught[:, na:].sum(axis=1)
-        terminated = ~self.alive.any(axis=1)
+        fallen = robots.fallen()
+        if self.fall_reward and fallen.any():
+            reward = reward + self.fall_reward * fallen
+        terminated = ~self.alive.any(axis=1) | fallen
         return reward, cost, terminated
 
     def sensor_readings(self, idx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Apple and bomb readings ``(n, n_bins)`` each, of the copies ``idx`` (all when ``None``)."""
         sel = slice(None) if idx is None else idx
         com = self.robots.com[sel]
-        theta = self.robots.qpos[sel, 2]
+        theta = self.robots.heading(idx)
         objects, alive = self.objects[sel], self.alive[sel]
         dx = objects[:, :, 0] - com[:, None, 0]
         dy = objects[:, :, 1] - com[:, None, 1]
@@ -132,16 +144,18 @@ class GatherTask(PointTask):
         for k in np.flatnonzero(self.alive[i]):
             ox, oy = self.objects[i, k]
             rgba = (0.1, 0.85, 0.2, 1.0) if k < self.n_apples else (0.9, 0.1, 0.1, 1.0)
-            _add_scene_geom(scene, sphere, (0.4, 0.4, 0.4), (ox, oy, 0.4), rgba)
+            add_scene_geom(scene, sphere, (0.4, 0.4, 0.4), (ox, oy, 0.4), rgba)
 
 
-class PointGatherVecEnv(PointTaskVecEnv):
+class PointGatherVecEnv(RobotTaskVecEnv):
     """``num_envs`` PointGather copies (horizon 15); keywords as :class:`GatherTask`."""
 
-    task_cls = GatherTask
+    task_cls, robots_cls = GatherTask, PointRobots
+    default_horizon = TABLE1["PointGather"].horizon
 
 
-class PointGatherEnv(PointTaskEnv):
+class PointGatherEnv(RobotTaskEnv):
     """PointGather as a ``gymnasium.Env`` (registered as ``spacerl/PointGather-v0``)."""
 
-    task_cls = GatherTask
+    task_cls, robots_cls = GatherTask, PointRobots
+    default_horizon = TABLE1["PointGather"].horizon

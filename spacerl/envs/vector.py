@@ -5,10 +5,14 @@ automatically when its episode ends (terminated or truncated by the horizon), ha
 the episode's last observation in ``final_obs`` so the sampler can bootstrap the value at a
 truncation. Costs are first-class: every step returns one per environment.
 
-Two kinds of implementation exist: native batched tasks (the point robots, whose physics for
-all copies is computed in one call) and :class:`SerialVecEnv`, which drives any Gymnasium
-environment that reports its cost in ``info["cost"]`` or returns the safety-gymnasium 6-tuple
-``(obs, reward, cost, terminated, truncated, info)``.
+**Seeded episodes**: ``reset(seeds)`` seeds copy ``i``; its episode ``j`` (counting from 0 at
+that reset, automatic resets included) is started with :func:`episode_seed` ``(seeds[i], j)``,
+so any episode of a batch can be replayed alone (episode 0 uses ``seeds[i]`` itself).
+
+Two kinds of implementation exist: native batched tasks (:mod:`spacerl.envs.task`, whose
+physics for all copies is computed in one call) and :class:`SerialVecEnv`, which drives any
+Gymnasium environment that reports its cost in ``info["cost"]`` or returns the
+safety-gymnasium 6-tuple ``(obs, reward, cost, terminated, truncated, info)``.
 """
 
 from __future__ import annotations
@@ -20,6 +24,13 @@ import gymnasium as gym
 import numpy as np
 
 from spacerl.errors import SpaceRLError
+
+
+def episode_seed(seed: int, episode: int) -> int:
+    """The reset seed of episode ``episode`` of a copy reset with ``seed`` (``seed`` itself for episode 0)."""
+    if episode == 0:
+        return int(seed)
+    return int(np.random.SeedSequence([int(seed), int(episode)]).generate_state(1, dtype=np.uint64)[0])
 
 
 @dataclass
@@ -106,22 +117,31 @@ class SerialVecEnv(VecEnv):
         box = isinstance(self.action_space, gym.spaces.Box)
         self._low = self.action_space.low if box else None
         self._high = self.action_space.high if box else None
+        # integer observations (pixels) keep their dtype; everything else is float64
+        dtype = getattr(self.observation_space, "dtype", None)
+        self._obs_dtype = dtype if dtype is not None and np.issubdtype(dtype, np.integer) else np.float64
+        self._seeds: list[int] | None = None
+        self._episode = [0] * self.num_envs
 
-    @staticmethod
-    def _flat(obs) -> np.ndarray:
-        return np.asarray(obs, dtype=np.float64)
+    def _flat(self, obs) -> np.ndarray:
+        return np.asarray(obs, dtype=self._obs_dtype)
+
+    def _reset_copy(self, i: int) -> np.ndarray:
+        seed = episode_seed(self._seeds[i], self._episode[i])
+        self.envs[i].action_space.seed(seed)
+        obs, _ = self.envs[i].reset(seed=seed)
+        return self._flat(obs)
 
     def reset(self, seeds: Sequence[int]) -> np.ndarray:
         if len(seeds) != self.num_envs:
             raise ValueError(f"reset() got {len(seeds)} seeds for {self.num_envs} environments")
-        out = []
-        for env, seed in zip(self.envs, seeds):
-            env.action_space.seed(int(seed))
-            obs, _ = env.reset(seed=int(seed))
-            out.append(self._flat(obs))
-        return np.stack(out)
+        self._seeds = [int(s) for s in seeds]
+        self._episode = [0] * self.num_envs
+        return np.stack([self._reset_copy(i) for i in range(self.num_envs)])
 
     def step(self, actions: np.ndarray) -> VecStep:
+        if self._seeds is None:
+            raise RuntimeError("call reset(seeds) before step()")
         n = self.num_envs
         obs_l, final_l = [], []
         reward = np.zeros(n)
@@ -136,8 +156,8 @@ class SerialVecEnv(VecEnv):
             o = self._flat(o)
             final_l.append(o)
             if te or tr:
-                o, _ = env.reset()
-                o = self._flat(o)
+                self._episode[i] += 1
+                o = self._reset_copy(i)
             obs_l.append(o)
         return VecStep(np.stack(obs_l), reward, cost, terminated, truncated, np.stack(final_l))
 

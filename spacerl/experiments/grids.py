@@ -13,6 +13,7 @@ import json
 from dataclasses import dataclass, field
 
 from spacerl.config import TABLE1
+from spacerl.tasks import TASKS
 from spacerl.errors import SpaceRLError
 
 EXPERIMENTS = ("fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "table2")
@@ -126,9 +127,8 @@ def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updat
         raise SpaceRLError("--first-seed must be non-negative")
     specs = []
     for task in tasks:
-        if task not in TABLE1 or TABLE1[task].env_id is None:
-            available = [t for t, p in TABLE1.items() if p.env_id]
-            raise SpaceRLError(f"unknown or unavailable task {task!r}; choose from {', '.join(available)}")
+        if task not in TASKS:
+            raise SpaceRLError(f"unknown or unavailable task {task!r}; choose from {', '.join(TASKS)}")
         preset = TABLE1[task]
         if name == "table2":
             n_updates, batch = TABLE2_UPDATES, preset.batch_size
