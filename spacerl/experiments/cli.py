@@ -5,26 +5,25 @@ from __future__ import annotations
 import shlex
 from pathlib import Path
 
+from spacerl import cli_args
 from spacerl.errors import SpaceRLError
 from spacerl.experiments.grids import BUDGETS, EXPERIMENTS, expand
 
 
 def add_experiment_parser(sub) -> None:
-    from spacerl.cli import _positive_int, _seed
-
     p = sub.add_parser("experiment", help="regenerate a figure or table of the paper (runs × tasks × seeds)")
     p.add_argument("name", choices=(*EXPERIMENTS, "all"), help="the figure or table ('all': every one)")
     p.add_argument("--tasks", default="PointCircle,PointGather", help="comma-separated task names")
-    p.add_argument("--seeds", type=_positive_int, default=5, help="number of seeds per method and task")
-    p.add_argument("--first-seed", type=_seed, default=0, help="seeds are FIRST..FIRST+N-1 (default 0)")
+    p.add_argument("--seeds", type=cli_args.positive_int, default=5, help="number of seeds per method and task")
+    p.add_argument("--first-seed", type=cli_args.seed, default=0, help="seeds are FIRST..FIRST+N-1 (default 0)")
     p.add_argument("--out", required=True, help="output directory (shared run directories live in OUT/runs)")
     p.add_argument("--budget", choices=tuple(BUDGETS), default="quick",
                    help="quick (100 updates of 10,000 samples) or paper (Table 1)")
-    p.add_argument("--updates", type=_positive_int, help="override the budget's number of updates")
-    p.add_argument("--batch-size", type=_positive_int, help="override the budget's samples per update")
+    p.add_argument("--updates", type=cli_args.positive_int, help="override the budget's number of updates")
+    p.add_argument("--batch-size", type=cli_args.positive_int, help="override the budget's samples per update")
     p.add_argument("--executor", choices=("local", "ray"), default="local")
     p.add_argument("--ray-address", help="an existing Ray cluster (default: start a local Ray)")
-    p.add_argument("--workers", type=_positive_int, help="parallel runs (default: one per core)")
+    p.add_argument("--workers", type=cli_args.positive_int, help="parallel runs (default: one per core)")
     p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
 
 
@@ -71,12 +70,10 @@ def command_line(args) -> str:
 
 
 def cmd_experiment(args) -> int:
-    from spacerl.cli import _check_output
-
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     if not tasks:
         raise SpaceRLError("--tasks is empty")
-    _check_output(args.out, "output directory", is_dir=True)
+    cli_args.check_output(args.out, "output directory", is_dir=True)
     if args.dry_run:
         names = EXPERIMENTS if args.name == "all" else (args.name,)
         specs = {s.run_id: s for n in names for s in expand(n, tasks, args.seeds, args.budget, args.updates,
@@ -89,7 +86,7 @@ def cmd_experiment(args) -> int:
     written = run_experiment(args.name, tasks, args.seeds, args.out, args.budget, args.updates, args.batch_size,
                              args.executor, args.ray_address, args.workers, command=command,
                              first_seed=args.first_seed)
-    for n, paths in written.items():
+    for paths in written.values():
         for p in paths:
             print(f"wrote {p}")
     return 0

@@ -1,0 +1,87 @@
+"""Argument helpers shared by the command lines (``spacerl`` and ``spacerl experiment``).
+
+The argparse types turn bad values into one-line messages; :class:`OneLineErrorParser` prints
+them as ``error: ...`` with exit status 2; :func:`check_output` fails before any work when an
+output path cannot be written. Neither command-line module imports the other for these.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+from pathlib import Path
+
+from spacerl.errors import SpaceRLError
+
+
+class OneLineErrorParser(argparse.ArgumentParser):
+    """An argument parser whose usage errors are one ``error: ...`` line and exit status 2."""
+
+    def error(self, message):
+        self.exit(2, f"error: {message} (see '{self.prog} --help')\n")
+
+
+def positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
+    return value
+
+
+def integer(text: str) -> int:
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
+
+
+def seed(text: str) -> int:
+    value = integer(text)
+    if not 0 <= value < 2**63:
+        raise argparse.ArgumentTypeError(f"expected a seed from 0 to 2**63 - 1, got {text!r}")
+    return value
+
+
+def number(text: str, non_negative: bool = False) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value) or (non_negative and value < 0):
+        raise argparse.ArgumentTypeError(f"expected a {'non-negative ' if non_negative else ''}finite number, got {text!r}")
+    return value
+
+
+def non_negative(text: str) -> float:
+    return number(text, non_negative=True)
+
+
+def setting(text: str) -> tuple[str, object]:
+    """``key=value`` for ``--set``; the value is read as JSON when it parses, else as a string."""
+    if "=" not in text:
+        raise argparse.ArgumentTypeError(f"expected key=value, got {text!r}")
+    key, raw = text.split("=", 1)
+    try:
+        value = json.loads(raw)
+    except json.JSONDecodeError:
+        value = raw
+    return key.strip().replace("-", "_"), value
+
+
+def check_output(path, what: str, is_dir: bool) -> None:
+    """Fail before any work when an output path cannot be written."""
+    p = Path(path)
+    if is_dir and p.exists() and not p.is_dir():
+        raise SpaceRLError(f"{what} {p} exists and is not a directory")
+    if not is_dir and p.is_dir():
+        raise SpaceRLError(f"{what} {p} is a directory")
+    parent = p if is_dir else p.parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise SpaceRLError(f"cannot write {what} {p}: {parent} is not a writable directory")
