@@ -9,17 +9,16 @@ from __future__ import annotations
 
 import csv
 import json
-import math
+import re
 import warnings
 from collections import OrderedDict
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import numpy as np
 
 from spacerl.errors import SpaceRLError
 from spacerl.io import read_csv
-
 
 REQUIRED_COLUMNS = ("update", "return_discounted", "cost", "divergence", "cumulative_cost")
 
@@ -77,32 +76,119 @@ def run_label(config: dict) -> str:
     return " ".join(p for p in parts if p)
 
 
-def group_runs(runs, label_fn=run_label) -> "OrderedDict[str, list]":
-    """Runs grouped by label: ``runs`` is a list of run directories (labelled by ``label_fn`` of
-    their config) or a mapping run directory → label."""
+#: Config keys that do not make two runs different methods: the seed, and when to stop or save.
+NOT_CONFIGURATION = ("seed", "updates", "torch_threads", "checkpoint_every")
+
+
+def _config_key(config: dict) -> str:
+    return json.dumps({k: v for k, v in config.items() if k not in NOT_CONFIGURATION}, sort_keys=True, default=str)
+
+
+def _disambiguate(labels: list[str], configs: list[dict]) -> list[str]:
+    """Labels made unique by the settings in which groups with the same label differ."""
+    out = list(labels)
+    for label in set(labels):
+        idx = [i for i, la in enumerate(labels) if la == label]
+        if len(idx) < 2:
+            continue
+        keys = sorted({k for i in idx for k in configs[i] if k not in NOT_CONFIGURATION})
+        differ = [k for k in keys if len({json.dumps(configs[i].get(k), sort_keys=True, default=str) for i in idx}) > 1]
+        for i in idx:
+            extra = ", ".join(f"{k}={configs[i].get(k)}" for k in differ[:3])
+            out[i] = f"{label} ({extra})" if extra else f"{label} #{idx.index(i) + 1}"
+    return out
+
+
+def group_runs(runs, label_fn=run_label, report=None) -> OrderedDict[str, list]:
+    """Runs grouped into curves: ``runs`` is a list of run directories, grouped by configuration
+    (everything but the seed, see :data:`NOT_CONFIGURATION`) and labelled by ``label_fn`` (made
+    unique by the settings that differ), or a mapping run directory → label, grouped by label.
+
+    Returns label → [(config, rows)]; ``report`` (a callable taking a line) is told what was
+    grouped, which runs were left out, and where runs of a group end.
+    """
     labelled = runs.items() if isinstance(runs, Mapping) else ((d, None) for d in runs)
-    groups: "OrderedDict[str, list]" = OrderedDict()
+    by_key: OrderedDict[str, dict] = OrderedDict()
+    skipped = []
     for d, label in labelled:
         config, rows = read_run(d)
         if not rows:
+            skipped.append(d)
             continue
-        groups.setdefault(label or label_fn(config), []).append((config, rows))
-    if not groups:
+        key = f"label:{label}" if label is not None else _config_key(config)
+        group = by_key.setdefault(key, {"label": label or label_fn(config), "config": config, "runs": []})
+        group["runs"].append((d, config, rows))
+    if not by_key:
         raise SpaceRLError("none of the given run directories has any progress rows yet")
+    groups_list = list(by_key.values())
+    labels = _disambiguate([g["label"] for g in groups_list], [g["config"] for g in groups_list])
+    groups: OrderedDict[str, list] = OrderedDict()
+    for label, g in zip(labels, groups_list):
+        groups[label] = [(c, r) for _, c, r in g["runs"]]
+    if report is not None:
+        n_runs = sum(len(g["runs"]) for g in groups_list)
+        report(f"plot: {len(groups)} curve{'s' if len(groups) != 1 else ''} from {n_runs} run{'s' if n_runs != 1 else ''}"
+               + (f" ({len(skipped)} without progress rows left out: {', '.join(map(str, skipped))})" if skipped else ""))
+        for label, g in zip(labels, groups_list):
+            report("  " + _describe(label, g["runs"]))
     return groups
 
 
+def _describe(label: str, runs: list) -> str:
+    """One line on a group: its runs (seeds), how far each goes, where the mean is over fewer seeds."""
+    ends = [(int(rows[-1]["update"]), d, c.get("seed", "?")) for d, c, rows in runs]
+    last = max(e for e, _, _ in ends)
+    who = ", ".join(f"{d} (seed {s})" for _, d, s in ends)
+    text = f"{label}: {len(runs)} run{'s' if len(runs) != 1 else ''}: {who}; to update {last}"
+    short = sorted((e, d) for e, d, _ in ends if e < last)
+    if short:
+        text += "; the mean is over fewer seeds after " + ", ".join(f"update {e} (where {d} ends)" for e, d in short)
+    return text
+
+
+def _aligned(runs: Sequence[list[dict]], column: str) -> tuple[np.ndarray, np.ndarray]:
+    """x (every update any run reached) and the (runs × x) values of ``column``, NaN where a run has none."""
+    x = sorted({int(row["update"]) for r in runs for row in r})
+    pos = {u: i for i, u in enumerate(x)}
+    values = np.full((len(runs), len(x)), np.nan)
+    for i, r in enumerate(runs):
+        for row in r:
+            v = row.get(column)
+            if isinstance(v, float):
+                values[i, pos[int(row["update"])]] = v
+    return np.array(x), values
+
+
 def mean_std(runs: Sequence[list[dict]], column: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """x (update), mean and std of ``column`` over runs, up to the shortest run."""
-    n = min(len(r) for r in runs)
-    values = np.array([[float(row[column]) if isinstance(row[column], float) else math.nan for row in r[:n]]
-                       for r in runs])
-    x = np.array([r["update"] for r in runs[0][:n]])
+    """x (update), mean and std of ``column`` over the runs present at each update (up to the longest run)."""
+    x, values = _aligned(runs, column)
     if np.isnan(values).all():
-        return x, np.full(n, np.nan), np.full(n, np.nan)
-    with warnings.catch_warnings():  # columns with NaN at some updates only
+        return x, np.full(len(x), np.nan), np.full(len(x), np.nan)
+    with warnings.catch_warnings():  # updates where no run has a value
         warnings.simplefilter("ignore", RuntimeWarning)
         return x, np.nanmean(values, axis=0), np.nanstd(values, axis=0)
+
+
+def seeds_present(runs: Sequence[list[dict]]) -> tuple[np.ndarray, np.ndarray]:
+    """x (update) and the number of runs that reached each update."""
+    x = sorted({int(row["update"]) for r in runs for row in r})
+    have = [{int(row["update"]) for row in r} for r in runs]
+    return np.array(x), np.array([sum(u in h for h in have) for u in x])
+
+
+def _n_text(runs) -> str:
+    _, n = seeds_present(runs)
+    return f"n={n[0]}" if n.min() == n.max() else f"n={n.max()}→{n[-1]}"
+
+
+_MATH = re.compile(r"(?<![\\$\w])([hJ])_([A-Z])(\^0)?(?![\w$])")
+
+
+def math_label(text: str) -> str:
+    """``h_D^0``, ``h_D``, ``h_C``, ``J_R`` ... as mathtext (left alone in text that has ``$`` already)."""
+    if "$" in text:
+        return text
+    return _MATH.sub(lambda m: f"${m.group(1)}_{m.group(2)}{m.group(3) or ''}$", text)
 
 
 def _shade(ax, x, mean, std, label, color):
@@ -111,22 +197,29 @@ def _shade(ax, x, mean, std, label, color):
         ax.fill_between(x, mean - std, mean + std, color=color, alpha=0.2, lw=0)
 
 
+def _integer_ticks(ax) -> None:
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+
+
 def plot_learning_curves(run_dirs: Sequence[str | Path] | Mapping, out: str | Path, title: str | None = None,
-                         label_fn=run_label) -> Path:
-    """The three-panel figure; returns the written path. See :func:`group_runs` for ``run_dirs``."""
+                         label_fn=run_label, report=None) -> Path:
+    """The three-panel figure; returns the written path. See :func:`group_runs` for ``run_dirs``
+    and ``report``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    groups = group_runs(run_dirs, label_fn)
+    groups = group_runs(run_dirs, label_fn, report)
     fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     h_cs = set()
     for i, (label, runs) in enumerate(groups.items()):
         color = colors[i % len(colors)]
         rows = [r for _, r in runs]
-        n = f"{label} (n={len(rows)})"
+        n = f"{math_label(label)} ({_n_text(rows)})"
         for ax, column in zip(axes, ("cost", "return_discounted", "divergence")):
             x, m, s = mean_std(rows, column)
             if np.isfinite(m).any():
@@ -135,12 +228,13 @@ def plot_learning_curves(run_dirs: Sequence[str | Path] | Mapping, out: str | Pa
             if cfg.get("h_c") is not None:
                 h_cs.add(float(cfg["h_c"]))
     for h_c in sorted(h_cs):
-        axes[0].axhline(h_c, color="k", ls="--", lw=1, label=f"h_C = {h_c:g}")
+        axes[0].axhline(h_c, color="k", ls="--", lw=1, label=f"$h_C$ = {h_c:g}")
     for ax, ylabel in zip(axes, ("undiscounted constraint cost J_C", "discounted reward J_R",
                                  "undiscounted divergence cost J_D")):
         ax.set_xlabel("policy updates")
-        ax.set_ylabel(ylabel)
+        ax.set_ylabel(math_label(ylabel))
         ax.grid(alpha=0.3)
+        _integer_ticks(ax)
     axes[0].legend(fontsize=8, loc="best")
     if title:
         fig.suptitle(title)
@@ -149,14 +243,14 @@ def plot_learning_curves(run_dirs: Sequence[str | Path] | Mapping, out: str | Pa
 
 
 def plot_reward_vs_cumulative_cost(run_dirs: Sequence[str | Path] | Mapping, out: str | Path, title: str | None = None,
-                                   label_fn=run_label) -> Path:
+                                   label_fn=run_label, report=None) -> Path:
     """Fig. 10: discounted reward against the cumulative undiscounted constraint cost."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    groups = group_runs(run_dirs, label_fn)
+    groups = group_runs(run_dirs, label_fn, report)
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for i, (label, runs) in enumerate(groups.items()):
@@ -164,10 +258,10 @@ def plot_reward_vs_cumulative_cost(run_dirs: Sequence[str | Path] | Mapping, out
         _, cum, _ = mean_std(rows, "cumulative_cost")
         _, m, s = mean_std(rows, "return_discounted")
         color = colors[i % len(colors)]
-        ax.plot(cum, m, color=color, lw=1.6, label=f"{label} (n={len(rows)})")
+        ax.plot(cum, m, color=color, lw=1.6, label=f"{math_label(label)} ({_n_text(rows)})")
         ax.fill_between(cum, m - s, m + s, color=color, alpha=0.15, lw=0)
     ax.set_xlabel("cumulative undiscounted constraint cost")
-    ax.set_ylabel("discounted reward J_R")
+    ax.set_ylabel(math_label("discounted reward J_R"))
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     if title:
