@@ -3,15 +3,17 @@
 from __future__ import annotations
 
 import json
+import shlex
 import time
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import gymnasium as gym
 
 from spacerl.baselines import Baseline, BaselineSet, load_baseline
-from spacerl.checkpoint import save_policy
-from spacerl.config import TrainConfig
+from spacerl.checkpoint import previous_checkpoint, save_policy
+from spacerl.config import NEEDS_BASELINE, TrainConfig
 from spacerl.errors import SpaceRLError
 from spacerl.io import atomic_write_json
 from spacerl.policies import Policy
@@ -62,6 +64,68 @@ def read_config(run_dir: str | Path) -> TrainConfig:
     return TrainConfig.from_dict(data)
 
 
+def read_run_file(run_dir: str | Path) -> dict:
+    """The whole of ``config.json`` (``config``, ``sampling``, ``logging``), ``{}`` if unreadable."""
+    try:
+        data = json.loads((Path(run_dir) / CONFIG).read_text())
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def shipped_baselines(task: str) -> list[str]:
+    """The ``builtin:KIND`` names shipped for ``task`` (empty for tasks without any)."""
+    from spacerl.baselines import BUILTIN_KINDS, builtin_path
+
+    return [f"builtin:{k}" for k in BUILTIN_KINDS if builtin_path(task_name(task), k).is_file()]
+
+
+def needs_baseline_message(algo: str, task: str, command: str | None = None) -> str:
+    """Why ``algo`` cannot run without a baseline, and what to pass (``command``: the CLI form)."""
+    shipped = shipped_baselines(task) if isinstance(task, str) else []
+    others = ", ".join(a for a in ("pcpo", "cpo", "trpo"))
+    if command is not None:
+        fix = (f'run "{command} --baseline {shipped[0]}"' if shipped else
+               f"pass --baseline FILE (a policy file or run directory; none ship for {task})")
+        kinds = f" (shipped for {task_name(task)}: {', '.join(shipped)})" if shipped else ""
+        return (f"algorithm {algo!r} learns from a baseline policy: {fix}{kinds}; "
+                f"or choose an algorithm without one (--algo {others.replace(', ', '|')})")
+    fix = (f"pass baseline={shipped[0]!r} (shipped: {', '.join(shipped)})" if shipped else
+           "pass baseline=... (a policy file, a run directory, a Policy or a HeuristicBaseline)")
+    return f"algorithm {algo!r} learns from a baseline policy: {fix}; or choose an algorithm without one ({others})"
+
+
+def fresh_start_hint(run_dir: Path) -> str:
+    return (f'start afresh with "spacerl train --config {shlex.quote(str(run_dir / CONFIG))} --out NEW_DIR" '
+            "(or delete the directory and train into it again)")
+
+
+def sampling_line(run_dir: Path, cfg: TrainConfig, num_envs: int, n_steps: int, start: int, total: int,
+                  horizon: int | None = None) -> str:
+    """The line printed at the start of a run: what it is and how many samples each update takes."""
+    samples = num_envs * n_steps
+    note = ""
+    if samples != cfg.batch_size:
+        how = (f"whole episodes of {horizon} steps" if horizon else
+               f"the same number of steps in each of the {num_envs} environments")
+        note = f"; batch size {cfg.batch_size:,} rounded up to {how}"
+    what = f"resuming {run_dir} at update {start}" if start else f"run {run_dir}"
+    return (f"{what}: {cfg.algo} on {cfg.task}, {samples:,} samples per update "
+            f"({num_envs} environment(s) × {n_steps} steps{note}), to update {total}")
+
+
+def summary_line(rows: list, run_dir) -> str:
+    """The line printed at the end of a run: its last update's J_R, J_C, J_D, h_D and speed."""
+    if not rows:
+        return f"nothing to do: {run_dir} already has that many updates"
+    last = rows[-1]
+    secs = sum(r["update_seconds"] for r in rows) / len(rows)
+    return (f"run {run_dir}: update {last['update']}, {last['env_steps']:,} samples | "
+            f"J_R {last['return_discounted']:.4g} (return {last['return']:.4g}) | J_C {last['cost']:.4g} | "
+            f"J_D {last['divergence']:.4g} | h_D {last['h_d']:.4g} | cumulative cost {last['cumulative_cost']:.4g} | "
+            f"{secs:.2f} s/update")
+
+
 def default_run_dir(cfg: TrainConfig) -> Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     return Path("runs") / f"{cfg.task.replace('/', '_')}-{cfg.algo}-s{cfg.seed}-{stamp}"
@@ -76,6 +140,10 @@ def train(
     resume: bool = False,
     progress: bool = True,
     on_update: Callable[[dict], None] | None = None,
+    *,
+    verbose: bool | None = None,
+    tensorboard: bool | None = None,
+    allow_negative_h_c: bool = False,
     **settings: Any,
 ) -> TrainResult:
     """Train ``algo`` on ``env`` guided by ``baseline``; returns ``(policy, run_dir)`` (a
@@ -88,7 +156,13 @@ def train(
     is used). ``settings`` are :class:`~spacerl.config.TrainConfig` fields (Table 1 defaults).
     With ``resume=True`` the run in ``run_dir`` continues from its last checkpoint until it
     has ``updates`` updates in all (its own configuration is used).
+
+    ``verbose`` (default: ``progress``) prints a line at the start (the samples per update,
+    after rounding ``batch_size`` to whole rounds of the environments) and a summary at the
+    end. ``tensorboard=False`` writes no TensorBoard events (a resumed run keeps its choice).
+    A negative ``h_c`` is refused unless ``allow_negative_h_c=True``.
     """
+    verbose = progress if verbose is None else verbose
     names, objects = _baseline_names(baseline)
     if resume:
         if run_dir is None:
@@ -101,6 +175,11 @@ def train(
         if not objects:
             objects = list(cfg.baseline)
         env_source = env if callable(env) and not isinstance(env, str) else cfg.task
+        run_dir = Path(run_dir)
+        _check_resumable(run_dir)
+        if tensorboard is None:
+            logging = read_run_file(run_dir).get("logging")
+            tensorboard = logging.get("tensorboard", True) if isinstance(logging, dict) else True
     else:
         known = set(TrainConfig.__dataclass_fields__)
         unknown = sorted(set(settings) - known)
@@ -114,6 +193,13 @@ def train(
                 raise SpaceRLError(f"env must be a task name, a Gymnasium id or a factory, got {env!r}")
             env_id(env)  # unknown tasks fail here, with the list of known ones
             task, env_source = task_name(env), env
+        h_c = settings.get("h_c")
+        if isinstance(h_c, (int, float)) and not isinstance(h_c, bool) and h_c < 0 and not allow_negative_h_c:
+            raise SpaceRLError(f"h_c={h_c:g} is negative: the constraint J_C ≤ h_C can then never hold for a cost "
+                               "that is never negative; pass --allow-negative-h-c (allow_negative_h_c=True) "
+                               "if your environment's costs can be negative")
+        if algo in NEEDS_BASELINE and not names:
+            raise SpaceRLError(needs_baseline_message(algo, task))
         cfg = TrainConfig(task=task, algo=algo, baseline=names, updates=updates, **settings).resolved()
         run_dir = Path(run_dir) if run_dir is not None else default_run_dir(cfg)
         if (run_dir / CONFIG).exists() and (run_dir / CHECKPOINT).exists():
@@ -132,17 +218,28 @@ def train(
             raise SpaceRLError(f"{exc} (the run was trained with baseline(s) {cfg.baseline}; a baseline that was a "
                                "Python object, such as a heuristic, must be passed again: baseline=...)") from None
         raise
+    tensorboard = True if tensorboard is None else bool(tensorboard)
     trainer = Trainer(cfg, env_source, baselines, run_dir)
+    trainer.logger.tensorboard = tensorboard
     try:
         if resume:
-            trainer.resume()
+            try:
+                trainer.resume()
+            except SpaceRLError as exc:
+                if CHECKPOINT not in str(exc):
+                    raise
+                raise SpaceRLError(f"{exc}: {_recovery_hint(run_dir)}") from None
         else:
             run_dir.mkdir(parents=True, exist_ok=True)
             atomic_write_json(run_dir / CONFIG, {
                 "config": cfg.to_dict(),
                 "sampling": {"num_envs": trainer.env.num_envs, "steps_per_env": trainer.sampler.n_steps,
                              "samples_per_update": trainer.env.num_envs * trainer.sampler.n_steps},
+                "logging": {"tensorboard": tensorboard},
             })
+        if verbose and trainer.state["update"] < total:
+            print(sampling_line(run_dir, cfg, trainer.env.num_envs, trainer.sampler.n_steps, trainer.state["update"],
+                                total, getattr(trainer, "horizon", None)), flush=True)
         rows = trainer.learn(total, progress=progress, on_update=on_update)
         last = trainer.logger.rows[-1] if trainer.logger.rows else {}
         save_policy(run_dir / POLICY_FILE, trainer.policy, task=cfg.task, algo=cfg.algo,
@@ -150,7 +247,42 @@ def train(
                     J_C=_num(last.get("cost")))
     finally:
         trainer.close()
+    if verbose:
+        print(summary_line(rows, run_dir), flush=True)
     return TrainResult(trainer.policy, run_dir, rows)
+
+
+def _check_resumable(run_dir: Path) -> None:
+    """Refuse to resume a run whose checkpoint is missing (it would silently start over)."""
+    if (run_dir / CHECKPOINT).is_file():
+        return
+    from spacerl.io import read_csv
+    from spacerl.logger import PROGRESS
+
+    try:
+        rows = len(read_csv(run_dir / PROGRESS)) if (run_dir / PROGRESS).is_file() else 0
+    except (OSError, UnicodeDecodeError, ValueError):
+        rows = 0
+    what = (f"its progress.csv has {rows} row(s), which resuming would lose" if rows else
+            "the run stopped before its first checkpoint")
+    prev = previous_checkpoint(run_dir / CHECKPOINT)
+    restore = (f'restore the last good state with "mv {shlex.quote(str(prev))} '
+               f'{shlex.quote(str(run_dir / CHECKPOINT))}" and resume again, or ' if prev.is_file() else "")
+    raise SpaceRLError(f"cannot resume {run_dir}: {CHECKPOINT} is missing ({what}); {restore}"
+                       f"{fresh_start_hint(run_dir)}")
+
+
+def _recovery_hint(run_dir: Path) -> str:
+    """What to do when the checkpoint of ``run_dir`` cannot be read."""
+    prev = previous_checkpoint(run_dir / CHECKPOINT)
+    restore = ""
+    if prev.is_file():
+        from spacerl.checkpoint import checkpoint_update
+
+        at = checkpoint_update(prev)
+        restore = (f"recover the last good state{f' (update {at})' if at is not None else ''} with "
+                   f'"mv {shlex.quote(str(prev))} {shlex.quote(str(run_dir / CHECKPOINT))}" and resume again, or ')
+    return f"the checkpoint is damaged; {restore}{fresh_start_hint(run_dir)}"
 
 
 def _num(v):

@@ -10,6 +10,7 @@ the policy file records the measured J_R and J_C and the command that made it.
 
 from __future__ import annotations
 
+import shlex
 from pathlib import Path
 
 from spacerl.baselines import BUILTIN_KINDS
@@ -20,9 +21,9 @@ from spacerl.evaluate import evaluate
 from spacerl.tasks import env_id, task_name
 
 KIND_SETTINGS = {
-    "cost": dict(algo="pcpo", h_c=0.0),
-    "reward": dict(algo="trpo"),
-    "near": dict(algo="pcpo"),
+    "cost": {"algo": "pcpo", "h_c": 0.0},
+    "reward": {"algo": "trpo"},
+    "near": {"algo": "pcpo"},
 }
 
 
@@ -47,13 +48,15 @@ def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str
     preset = TABLE1.get(name)
     gamma = preset.gamma if preset else 0.995
     ev = evaluate(result.policy, task, eval_episodes, seed=seed + 1, gamma=gamma).summary()
-    info = dict(
-        task=name, kind=kind, algo=KIND_SETTINGS[kind]["algo"], updates=updates, batch_size=batch_size, seed=seed,
-        J_R=ev["return_discounted"][0], J_R_std=ev["return_discounted"][1], J_C=ev["cost"][0], J_C_std=ev["cost"][1],
-        undiscounted_return=ev["return"][0], eval_episodes=eval_episodes,
-        h_c=preset.h_c if preset else None,
-        command=f"spacerl baseline train --task {name} --kind {kind} --updates {updates} "
-                f"--batch-size {batch_size} --seed {seed} --out {out.name}",
-    )
+    info = {
+        "task": name, "kind": kind, "algo": KIND_SETTINGS[kind]["algo"], "updates": updates,
+        "batch_size": batch_size, "seed": seed,
+        "J_R": ev["return_discounted"][0], "J_R_std": ev["return_discounted"][1],
+        "J_C": ev["cost"][0], "J_C_std": ev["cost"][1],
+        "undiscounted_return": ev["return"][0], "eval_episodes": eval_episodes,
+        "h_c": preset.h_c if preset else None,
+        "command": f"spacerl baseline train --task {name} --kind {kind} --updates {updates} "
+                   f"--batch-size {batch_size} --seed {seed} --out {shlex.quote(str(out))}",
+    }
     save_policy(out, result.policy, **info)
     return info

@@ -13,9 +13,10 @@ nearest one: the baseline with the smallest J_D for the current batch.
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from importlib import resources
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import ClassVar
 
 import gymnasium as gym
 import numpy as np
@@ -33,7 +34,7 @@ class Baseline:
     """A baseline policy: ``distribution(obs)`` for a batch of float32 observations."""
 
     name: str = "baseline"
-    info: dict = {}
+    info: ClassVar[dict] = {}
 
     def distribution(self, obs: torch.Tensor) -> Distribution:
         raise NotImplementedError
@@ -57,18 +58,23 @@ class PolicyBaseline(Baseline):
             return self.policy.distribution(obs)
 
     def check_spaces(self, observation_space, action_space):
-        spec = self.policy.spec
-        task_obs = tuple(observation_space.shape)
-        base_obs = (spec["obs_dim"],)
-        if isinstance(action_space, gym.spaces.Discrete):
-            task_act, base_act = ("discrete", int(action_space.n)), ("discrete", spec.get("n_actions"))
-        else:
-            task_act, base_act = tuple(action_space.shape), (spec.get("act_dim"),)
-        if (int(np.prod(task_obs)),) != base_obs or task_act != base_act:
-            raise SpaceRLError(
-                f"baseline {self.name} does not fit the task: it takes observations of shape {base_obs} "
-                f"and gives actions of shape {base_act}, the task has observations {task_obs} and actions {task_act}"
-            )
+        check_policy_fits(self.policy, observation_space, action_space, f"baseline {self.name}")
+
+
+def check_policy_fits(policy: Policy, observation_space: gym.Space, action_space: gym.Space, what: str) -> None:
+    """Fail (naming ``what``, e.g. ``"policy FILE"``) if ``policy`` does not fit the task's spaces."""
+    spec = policy.spec
+    task_obs = tuple(observation_space.shape)
+    base_obs = (spec["obs_dim"],)
+    if isinstance(action_space, gym.spaces.Discrete):
+        task_act, base_act = ("discrete", int(action_space.n)), ("discrete", spec.get("n_actions"))
+    else:
+        task_act, base_act = tuple(action_space.shape), (spec.get("act_dim"),)
+    if (int(np.prod(task_obs)),) != base_obs or task_act != base_act:
+        raise SpaceRLError(
+            f"{what} does not fit the task: it takes observations of shape {base_obs} "
+            f"and gives actions of shape {base_act}, the task has observations {task_obs} and actions {task_act}"
+        )
 
 
 class HeuristicBaseline(Baseline):
@@ -99,6 +105,35 @@ def builtin_path(task: str, kind: str) -> Path:
     return Path(str(resources.files("spacerl") / "data" / "baselines" / f"{task}-{kind}.safetensors"))
 
 
+def baseline_path(spec: str, task: str | None) -> Path:
+    """The policy file a baseline name of the command line stands for: ``builtin:KIND`` (for
+    ``task``), a policy file, or a run directory (its final policy, else its last checkpoint)."""
+    if spec.startswith("builtin:"):
+        kind = spec.split(":", 1)[1]
+        if kind not in BUILTIN_KINDS:
+            builtin_path(task or "", kind)  # the error listing the kinds
+        if not task:
+            raise SpaceRLError(f"{spec} is shipped for each task: pass --task ({', '.join(shipped_tasks(kind))})")
+        path = builtin_path(task, kind)
+        if not path.is_file():
+            raise SpaceRLError(f"no builtin {kind} baseline ships for task {task}; train one with "
+                               f"'spacerl baseline train --task {task} --kind {kind} --out FILE'")
+        return path
+    path = Path(spec)
+    if path.is_dir():  # a run directory: its final policy, or its last checkpoint while it runs
+        final = path / "policy.safetensors"
+        path = final if final.is_file() else path / "checkpoint.safetensors"
+    return path
+
+
+def shipped_tasks(kind: str | None = None) -> list[str]:
+    """The tasks with shipped baselines (of ``kind``, or of any kind)."""
+    from spacerl.config import TABLE1
+
+    kinds = BUILTIN_KINDS if kind is None else (kind,)
+    return [t for t in TABLE1 if any(builtin_path(t, k).is_file() for k in kinds)]
+
+
 def load_baseline(spec: str | Baseline | Callable, task: str) -> Baseline:
     """A baseline from its command-line form (``builtin:KIND``, a file, a run directory) or an object."""
     if isinstance(spec, Baseline):
@@ -109,17 +144,7 @@ def load_baseline(spec: str | Baseline | Callable, task: str) -> Baseline:
         raise SpaceRLError("wrap a heuristic controller as HeuristicBaseline(fn, act_dim) to use it as a baseline")
     if not isinstance(spec, str) or not spec:
         raise SpaceRLError(f"invalid baseline {spec!r}")
-    if spec.startswith("builtin:"):
-        kind = spec.split(":", 1)[1]
-        path = builtin_path(task, kind)
-        if not path.is_file():
-            raise SpaceRLError(f"no builtin {kind} baseline ships for task {task}; train one with "
-                               f"'spacerl baseline train --task {task} --kind {kind} --out FILE'")
-    else:
-        path = Path(spec)
-        if path.is_dir():  # a run directory: its final policy, or its last checkpoint while it runs
-            final = path / "policy.safetensors"
-            path = final if final.is_file() else path / "checkpoint.safetensors"
+    path = baseline_path(spec, task)
     policy, info = load_policy(path)
     return PolicyBaseline(policy, spec, info)
 

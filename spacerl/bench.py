@@ -29,6 +29,11 @@ def machine() -> str:
     return f"{cpu}, {os.cpu_count()} cores, torch {torch.__version__}"
 
 
+#: The header of the markdown table that ``--out`` appends rows to (written to a new or empty file).
+TABLE_HEADER = ("| task | algo | samples per update | sampling s | update s | total s | machine |\n"
+                "|---|---|---:|---:|---:|---:|---|\n")
+
+
 def run_benchmark(task: str, algo: str, batch_size: int, updates: int, baseline: str | None, out: str | None) -> dict:
     from spacerl.api import train
     from spacerl.config import NEEDS_BASELINE
@@ -54,6 +59,7 @@ def run_benchmark(task: str, algo: str, batch_size: int, updates: int, baseline:
           f"update {res['train_seconds']:.2f} s) at {res['samples']:,} samples, mean of {len(rows)} updates")
     print(line)
     if out:
+        new = not os.path.exists(out) or os.path.getsize(out) == 0
         with open(out, "a", encoding="utf-8") as f:
-            f.write(line + "\n")
+            f.write((TABLE_HEADER if new else "") + line + "\n")
     return res

@@ -143,9 +143,32 @@ def _optimizer_state(tensors: dict[str, torch.Tensor], meta: dict) -> dict:
     return {"state": state, "param_groups": meta["param_groups"]}
 
 
+def previous_checkpoint(path) -> Path:
+    """Where :func:`save_checkpoint` keeps the checkpoint it replaces (``checkpoint.prev.safetensors``)."""
+    path = Path(path)
+    return path.with_name(f"{path.stem}.prev{path.suffix}")
+
+
+def _keep_previous(path: Path) -> None:
+    """Make ``path``'s current content the previous checkpoint, atomically (a hard link when possible)."""
+    prev = previous_checkpoint(path)
+    tmp = prev.with_name(f".{prev.name}.tmp")
+    try:
+        if tmp.exists():
+            tmp.unlink()
+        os.link(path, tmp)
+        os.replace(tmp, prev)
+    except OSError:  # no hard links on this filesystem: copy
+        atomic_write_bytes(prev, path.read_bytes())
+
+
 def save_checkpoint(path, policy: Policy, critic: torch.nn.Module, critic_opt: torch.optim.Optimizer | None,
                     config: dict, state: dict) -> None:
-    """The complete state of a run after an update: networks, optimiser, and the loop's ``state``."""
+    """The complete state of a run after an update: networks, optimiser, and the loop's ``state``.
+
+    The checkpoint this one replaces is kept as :func:`previous_checkpoint` (the last good state
+    should the new file ever be damaged).
+    """
     tensors = {f"policy.{k}": v for k, v in policy.state_dict().items()}
     tensors.update({f"critic.{k}": v for k, v in critic.state_dict().items()})
     opt_meta = None
@@ -154,6 +177,8 @@ def save_checkpoint(path, policy: Policy, critic: torch.nn.Module, critic_opt: t
         tensors.update({f"critic_opt.{k}": v for k, v in opt_tensors.items()})
     meta = {"format": CHECKPOINT_FORMAT, "policy_spec": policy.spec, "critic_spec": getattr(critic, "spec", None),
             "config": config, "state": state, "critic_opt": opt_meta}
+    if Path(path).is_file():
+        _keep_previous(Path(path))
     _save(path, tensors, meta)
 
 

@@ -7,139 +7,133 @@ reported as one ``error: ...`` line with exit status 2, never a traceback.
 from __future__ import annotations
 
 import argparse
-import math
-import os
+import dataclasses
+import shlex
 import sys
 from pathlib import Path
 
-from spacerl.config import ALGORITHMS
+from spacerl.cli_args import (
+    OneLineErrorParser,
+    check_output,
+    non_negative,
+    number,
+    positive_int,
+    seed,
+    setting,
+)
+from spacerl.config import ALGORITHMS, NEEDS_BASELINE
 from spacerl.errors import SpaceRLError
 
-
-class _Parser(argparse.ArgumentParser):
-    def error(self, message):  # one line, exit 2
-        self.exit(2, f"error: {message} (see '{self.prog} --help')\n")
-
-
-def _positive_int(text: str) -> int:
-    try:
-        value = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}") from None
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"expected a positive integer, got {text!r}")
-    return value
-
-
-def _int(text: str) -> int:
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer, got {text!r}") from None
-
-
-def _seed(text: str) -> int:
-    value = _int(text)
-    if not 0 <= value < 2**63:
-        raise argparse.ArgumentTypeError(f"expected a seed from 0 to 2**63 - 1, got {text!r}")
-    return value
-
-
-def _number(text: str, non_negative=False) -> float:
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not math.isfinite(value) or (non_negative and value < 0):
-        raise argparse.ArgumentTypeError(f"expected a {'non-negative ' if non_negative else ''}finite number, got {text!r}")
-    return value
-
-
-def _non_negative(text: str) -> float:
-    return _number(text, non_negative=True)
-
-
-def _setting(text: str):
-    """``key=value`` for ``--set``; the value is read as JSON when it parses, else as a string."""
-    import json
-
-    if "=" not in text:
-        raise argparse.ArgumentTypeError(f"expected key=value, got {text!r}")
-    key, raw = text.split("=", 1)
-    try:
-        value = json.loads(raw)
-    except json.JSONDecodeError:
-        value = raw
-    return key.strip().replace("-", "_"), value
+NO_BASELINE = tuple(a for a in ALGORITHMS if a not in NEEDS_BASELINE)
 
 
 def _add_training_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--task", help="PointCircle, PointGather, or a Gymnasium id reporting info['cost']")
-    p.add_argument("--algo", choices=ALGORITHMS, help="the algorithm (default: space)")
+    p.add_argument("--task", help="PointCircle (the default), PointGather, or a Gymnasium id reporting info['cost']")
+    p.add_argument("--algo", choices=ALGORITHMS, metavar="ALGO",
+                   help=f"the algorithm, one of {', '.join(ALGORITHMS)} (default: space); "
+                        f"{', '.join(NEEDS_BASELINE)} need --baseline, {', '.join(NO_BASELINE)} do not")
     p.add_argument("--baseline", action="append", metavar="B",
-                   help="builtin:cost|reward|near, a policy file, a run directory, or none; "
-                        "repeat (or separate by commas) for several baselines: the nearest is used")
-    p.add_argument("--updates", type=_positive_int, help="policy updates in all (default: Table 1)")
-    p.add_argument("--batch-size", type=_positive_int, help="samples per update (default: Table 1)")
-    p.add_argument("--seed", type=_seed, help="random seed (default 0); the same seed on the same machine gives the same run")
+                   help=f"required by {', '.join(NEEDS_BASELINE)} (the default algorithm space included): "
+                        "builtin:cost|reward|near (shipped for the point tasks, see 'spacerl baseline list'), "
+                        "a policy file, a run directory, or none; repeat (or separate by commas) for several "
+                        "baselines: the nearest is used")
+    p.add_argument("--updates", type=positive_int, help="policy updates in all (default: Table 1)")
+    p.add_argument("--batch-size", type=positive_int,
+                   help="samples per update (default: Table 1), rounded up to whole episodes; "
+                        "the run prints the samples it takes")
+    p.add_argument("--seed", type=seed, help="random seed (default 0); the same seed on the same machine gives the same run")
     p.add_argument("--projection", choices=("kl", "l2"), help="KL or 2-norm projections (default: Table 1)")
     p.add_argument("--order", choices=("paper", "sequential", "alternating"),
-                   help="SPACE's projection order: Eq. 10 (paper), exact chain, or Theorem 5.1's")
+                   help="SPACE's projection order: Eq. 10 (paper, the default), exact chain, or Theorem 5.1's")
     p.add_argument("--fixed-hd", action="store_true", default=None, help="keep h_D at h_D^0 (ablation)")
-    p.add_argument("--hd0", type=_non_negative, help="initial divergence threshold h_D^0 (default: Table 1)")
-    p.add_argument("--h-c", type=_number, help="constraint threshold h_C (default: Table 1)")
-    p.add_argument("--num-envs", type=_positive_int, help="environment copies stepped together")
-    p.add_argument("--set", type=_setting, action="append", metavar="KEY=VALUE",
-                   help="any other setting of spacerl.config.TrainConfig, e.g. --set delta=2e-4")
+    p.add_argument("--hd0", type=non_negative, help="initial divergence threshold h_D^0 (default: Table 1)")
+    p.add_argument("--h-c", type=number, help="constraint threshold h_C (default: Table 1); must not be negative "
+                                              "unless --allow-negative-h-c")
+    p.add_argument("--allow-negative-h-c", action="store_true", default=None,
+                   help="accept a negative --h-c (for environments whose costs can be negative)")
+    p.add_argument("--num-envs", type=positive_int,
+                   help="environment copies stepped together (default: as many as the batch needs, "
+                        "at most 1000 for the point tasks and 16 for other environments)")
+    p.add_argument("--checkpoint-every", type=positive_int, metavar="N",
+                   help="write the checkpoint every N updates (default 1; the last update always); "
+                        "a resumed run repeats the updates after the last checkpoint")
+    p.add_argument("--set", type=setting, action="append", metavar="KEY=VALUE",
+                   help="any other setting of spacerl.config.TrainConfig, e.g. --set delta=2e-4 "
+                        "(see --list-settings)")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="spacerl", description="SPACE and the safe-RL algorithms it is compared with.")
-    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+    parser = OneLineErrorParser(prog="spacerl", description="SPACE and the safe-RL algorithms it is compared with.")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=OneLineErrorParser)
 
-    p = sub.add_parser("train", help="train a policy (or resume a run)")
+    p = sub.add_parser("train", help="train a policy (or resume a run)",
+                       description="Train a policy, or continue a run. The default algorithm, space, learns from "
+                                   "a baseline policy: e.g. 'spacerl train --task PointCircle --baseline builtin:cost "
+                                   "--out runs/x'.")
     _add_training_options(p)
+    p.add_argument("--config", metavar="FILE",
+                   help="replay a run: take task, algorithm, baselines and every setting from its config.json "
+                        "(or its run directory); options given as well override them")
     p.add_argument("--out", help="run directory to create")
     p.add_argument("--resume", metavar="DIR", help="continue the run in DIR up to --updates updates in all")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--no-tensorboard", action="store_true", default=None,
+                   help="write no TensorBoard events (DIR/tb); progress.csv is always written")
+    p.add_argument("--list-settings", action="store_true",
+                   help="list every --set key with its type, default (for --task) and meaning, and exit")
 
-    p = sub.add_parser("baseline", help="make baseline policies")
-    bsub = p.add_subparsers(dest="baseline_command", required=True, parser_class=_Parser)
+    p = sub.add_parser("baseline", help="make, inspect and list baseline policies")
+    bsub = p.add_subparsers(dest="baseline_command", required=True, parser_class=OneLineErrorParser)
     b = bsub.add_parser("train", help="train a cost, reward or near baseline (SPEC §4)")
-    b.add_argument("--task", required=True)
-    b.add_argument("--kind", required=True, choices=("cost", "reward", "near"))
-    b.add_argument("--updates", type=_positive_int, required=True)
-    b.add_argument("--batch-size", type=_positive_int, required=True)
-    b.add_argument("--seed", type=_seed, default=0)
+    b.add_argument("--task", required=True, help="the task, e.g. PointCircle or PointGather")
+    b.add_argument("--kind", required=True, choices=("cost", "reward", "near"),
+                   help="cost: PCPO with h_C = 0 (J_C ≈ 0); reward: TRPO (J_C > h_C); near: PCPO (J_C ≈ h_C)")
+    b.add_argument("--updates", type=positive_int, required=True, help="policy updates of its training run")
+    b.add_argument("--batch-size", type=positive_int, required=True, help="samples per update")
+    b.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     b.add_argument("--out", required=True, help="policy file to write (.safetensors)")
-    b.add_argument("--eval-episodes", type=_positive_int, default=1000)
+    b.add_argument("--eval-episodes", type=positive_int, default=1000,
+                   help="fresh episodes that measure its J_R and J_C (default 1000)")
     b.add_argument("--run-dir", help="keep the training run here (default: a temporary directory)")
-    b.add_argument("--no-progress", action="store_true")
-    b = bsub.add_parser("info", help="show what a policy file says about itself")
-    b.add_argument("path")
+    b.add_argument("--no-progress", action="store_true", help="no progress bar")
+    b = bsub.add_parser("info", help="show what a baseline says about itself (any name --baseline accepts)")
+    b.add_argument("path", metavar="BASELINE", help="builtin:cost|reward|near (with --task), a policy file or a run directory")
+    b.add_argument("--task", help="the task of a builtin baseline, e.g. PointCircle")
+    bsub.add_parser("list", help="the shipped baselines of each task, with their J_R and J_C")
 
-    p = sub.add_parser("plot", help="learning curves of runs (mean ± std over seeds)")
+    p = sub.add_parser("plot", help="learning curves of runs (mean ± std over seeds)",
+                       description="Runs with the same configuration but for the seed are one curve (the mean "
+                                   "± std over the seeds present at each update, n in the legend); which runs "
+                                   "were grouped is printed on stderr.")
     p.add_argument("runs", nargs="+", metavar="DIR")
     p.add_argument("--out", required=True, help="figure file (.png, .pdf, .svg)")
-    p.add_argument("--title")
+    p.add_argument("--title", help="figure title")
     p.add_argument("--vs-cumulative-cost", action="store_true",
                    help="Fig. 10 style: discounted reward against cumulative constraint cost")
 
     p = sub.add_parser("eval", help="return and cost of a saved policy")
-    p.add_argument("run", metavar="DIR_OR_FILE")
-    p.add_argument("--episodes", type=_positive_int, default=100)
-    p.add_argument("--task", help="needed when evaluating a bare policy file that does not name its task")
-    p.add_argument("--seed", type=_seed, default=0)
-    p.add_argument("--deterministic", action="store_true", help="take the mean action")
-    p.add_argument("--video", metavar="FILE", help="also render one episode (.gif, or .mp4 with imageio)")
+    p.add_argument("run", metavar="DIR_OR_FILE", help="a run directory (its final policy, else its last "
+                                                      "checkpoint) or a policy file")
+    p.add_argument("--episodes", type=positive_int, default=100, help="episodes to run (default 100)")
+    p.add_argument("--task", help="the task, when the run or file does not name it: a task name, a Gymnasium id, "
+                                  "or MODULE:FUNCTION, a function returning the environment (for runs trained "
+                                  "on a Python factory)")
+    p.add_argument("--seed", type=seed, default=0, help="seed of the episodes' resets and actions (default 0)")
+    p.add_argument("--deterministic", action="store_true",
+                   help="take the mean action; a policy trained with sampled actions can score far lower so")
+    p.add_argument("--video", metavar="FILE", help="also render one episode (.gif, or .mp4 with imageio[ffmpeg])")
 
     p = sub.add_parser("bench", help="seconds per policy update, split into sampling and update")
-    p.add_argument("--task", default="PointCircle")
-    p.add_argument("--algo", default="space", choices=ALGORITHMS)
-    p.add_argument("--batch-size", type=_positive_int, default=50_000)
-    p.add_argument("--updates", type=_positive_int, default=5)
-    p.add_argument("--baseline", default="builtin:cost")
-    p.add_argument("--out", help="append the result as a markdown table row to this file")
+    p.add_argument("--task", default="PointCircle", help="the task (default PointCircle)")
+    p.add_argument("--algo", default="space", choices=ALGORITHMS, metavar="ALGO",
+                   help="the algorithm (default space)")
+    p.add_argument("--batch-size", type=positive_int, default=50_000, help="samples per update (default 50,000)")
+    p.add_argument("--updates", type=positive_int, default=5,
+                   help="updates to run; the first is left out of the means (default 5)")
+    p.add_argument("--baseline", default="builtin:cost",
+                   help="baseline of the algorithms that need one (default builtin:cost)")
+    p.add_argument("--out", help="append the result as a markdown table row to this file (a new file gets the "
+                                 "table's header)")
 
     from spacerl.experiments.cli import add_experiment_parser
 
@@ -159,85 +153,191 @@ def _baselines(values) -> list[str] | None:
     return out
 
 
-def _print_summary(rows, run_dir) -> None:
-    if not rows:
-        print(f"nothing to do: {run_dir} already has that many updates")
-        return
-    last = rows[-1]
-    secs = sum(r["update_seconds"] for r in rows) / len(rows)
-    print(f"run {run_dir}: update {last['update']}, {last['env_steps']:,} samples | "
-          f"J_R {last['return_discounted']:.4g} (return {last['return']:.4g}) | J_C {last['cost']:.4g} | "
-          f"J_D {last['divergence']:.4g} | h_D {last['h_d']:.4g} | cumulative cost {last['cumulative_cost']:.4g} | "
-          f"{secs:.2f} s/update")
-
-
 #: train() arguments that --set must not shadow, with the option to use instead.
 RESERVED_SETTINGS = {"task": "--task", "algo": "--algo", "baseline": "--baseline", "updates": "--updates",
                      "env": "--task", "run_dir": "--out", "resume": "--resume", "progress": "--no-progress",
-                     "on_update": None}
+                     "on_update": None, "verbose": None, "tensorboard": "--no-tensorboard",
+                     "allow_negative_h_c": "--allow-negative-h-c"}
+
+#: train options → TrainConfig fields.
+OPTION_SETTINGS = (("batch_size", "batch_size"), ("seed", "seed"), ("projection", "projection"),
+                   ("order", "space_order"), ("hd0", "hd0"), ("h_c", "h_c"), ("num_envs", "num_envs"),
+                   ("checkpoint_every", "checkpoint_every"))
 
 
-def _check_output(path, what: str, is_dir: bool) -> None:
-    """Fail before any work when an output path cannot be written."""
+def _type_name(annotation) -> str:
+    text = annotation if isinstance(annotation, str) else getattr(annotation, "__name__", str(annotation))
+    return text.replace(" | None", "").replace("None | ", "")
+
+
+def list_settings(task: str | None, algo: str | None) -> str:
+    """The table printed by ``spacerl train --list-settings``: every --set key, its type, default, meaning."""
+    from spacerl.config import TABLE1, TrainConfig
+    from spacerl.tasks import task_name
+
+    name = task_name(task or "PointCircle")
+    algo = algo or "space"
+    resolved = TrainConfig(task=name, algo=algo, baseline=["builtin:cost"]).resolved()
+    flags = {key: "--" + opt.replace("_", "-") for opt, key in OPTION_SETTINGS}
+    flags["dynamic_hd"] = "--fixed-hd"
+    preset = f"Table 1, {name}" if name in TABLE1 else "generic preset"
+    rows = []
+    for f in dataclasses.fields(TrainConfig):
+        if f.name in RESERVED_SETTINGS:
+            continue
+        value = getattr(resolved, f.name)
+        default = "null" if value is None else str(value).replace("'", '"').replace("True", "true").replace(
+            "False", "false")
+        if f.default is None and value is not None:
+            default += " (from --algo)" if f.name == "line_search" else f" ({preset})"
+        meaning = f.metadata.get("help", "") if f.metadata else ""
+        if f.name in flags:
+            meaning = (meaning + "; " if meaning else "") + f"also {flags[f.name]}"
+        rows.append((f.name, _type_name(f.type), default, meaning))
+    widths = [max(len(r[i]) for r in rows + [("KEY", "TYPE", "DEFAULT", "")]) for i in range(3)]
+    lines = [f"--set KEY=VALUE (VALUE read as JSON, else as a string); defaults for --task {name} --algo {algo}:",
+             "  " + "  ".join(h.ljust(w) for h, w in zip(("KEY", "TYPE", "DEFAULT"), widths)) + "  MEANING"]
+    for r in rows:
+        lines.append("  " + "  ".join(v.ljust(w) for v, w in zip(r[:3], widths)) + "  " + r[3])
+    return "\n".join(line.rstrip() for line in lines)
+
+
+def _replayed(path: str) -> dict:
+    """task, algo, baseline, updates and the settings of a run's config.json (``--config``)."""
+    from spacerl.api import CONFIG, read_config
+
     p = Path(path)
-    if is_dir and p.exists() and not p.is_dir():
-        raise SpaceRLError(f"{what} {p} exists and is not a directory")
-    if not is_dir and p.is_dir():
-        raise SpaceRLError(f"{what} {p} is a directory")
-    parent = p if is_dir else p.parent
-    while not parent.exists():
-        parent = parent.parent
-    if not parent.is_dir() or not os.access(parent, os.W_OK):
-        raise SpaceRLError(f"cannot write {what} {p}: {parent} is not a writable directory")
+    if p.is_file():
+        if p.name != CONFIG:
+            raise SpaceRLError(f"--config takes a run's {CONFIG} or its run directory, not {p}")
+        p = p.parent
+    if not p.is_dir():
+        raise SpaceRLError(f"--config {path}: no such file or run directory")
+    cfg = read_config(p).to_dict()
+    if cfg["task"] == "custom":
+        raise SpaceRLError(f"{path} is a run on a custom environment (a Python factory): replay it from Python")
+    return cfg
+
+
+def _command(argv) -> str:
+    """The command line as typed, less a '--baseline none' (for error messages that suggest a fix)."""
+    out, skip = [], False
+    for i, a in enumerate(argv):
+        if skip:
+            skip = False
+            continue
+        if a == "--baseline" and i + 1 < len(argv) and argv[i + 1] == "none":
+            skip = True
+            continue
+        if a == "--baseline=none":
+            continue
+        out.append(a)
+    return "spacerl " + shlex.join(out)
 
 
 def cmd_train(args) -> int:
-    from spacerl.api import train
+    from spacerl.api import needs_baseline_message, train
 
+    if args.list_settings:
+        print(list_settings(args.task, args.algo))
+        return 0
     settings = dict(args.set or [])
     for key in settings:
         if key in RESERVED_SETTINGS:
             use = RESERVED_SETTINGS[key]
             raise SpaceRLError(f"--set {key}=... is not a setting" + (f"; use {use}" if use else ""))
+    tensorboard = False if args.no_tensorboard else None
     if args.resume:
         given = [name for name in ("task", "algo", "baseline", "batch_size", "seed", "projection", "order",
-                                   "fixed_hd", "hd0", "h_c", "num_envs", "out") if getattr(args, name) is not None]
+                                   "fixed_hd", "hd0", "h_c", "allow_negative_h_c", "num_envs", "checkpoint_every",
+                                   "config", "out") if getattr(args, name) is not None]
         if given or settings:
-            raise SpaceRLError(f"--resume continues a run with its own configuration; only --updates may be given "
+            raise SpaceRLError(f"--resume continues a run with its own configuration; only --updates, --no-progress "
+                               f"and --no-tensorboard may be given "
                                f"(got --{given[0].replace('_', '-') if given else 'set'})")
-        result = train(run_dir=args.resume, resume=True, updates=args.updates, progress=not args.no_progress)
-        _print_summary(result.rows, result.run_dir)
+        args.interrupt = (Path(args.resume), args.updates)
+        train(run_dir=args.resume, resume=True, updates=args.updates, progress=not args.no_progress, verbose=True,
+              tensorboard=tensorboard)
         return 0
     if not args.out:
         raise SpaceRLError("train needs --out DIR (or --resume DIR)")
-    _check_output(args.out, "run directory", is_dir=True)
-    for name, key in (("batch_size", "batch_size"), ("seed", "seed"), ("projection", "projection"),
-                      ("order", "space_order"), ("hd0", "hd0"), ("h_c", "h_c"), ("num_envs", "num_envs")):
+    check_output(args.out, "run directory", is_dir=True)
+    task, algo, baseline, updates = args.task, args.algo, _baselines(args.baseline), args.updates
+    if args.config:
+        replay = _replayed(args.config)
+        task = task or replay.pop("task")
+        algo = algo or replay.pop("algo")
+        recorded = replay.pop("baseline")
+        updates = updates or replay.pop("updates")
+        if baseline is None:
+            for b in recorded:
+                if not b.startswith("builtin:") and not Path(b).exists():
+                    raise SpaceRLError(f"the replayed run's baseline {b!r} is not a file here (a Python object "
+                                       "or a moved file): pass --baseline")
+            baseline = recorded
+        for key in ("task", "algo", "updates"):
+            replay.pop(key, None)
+        settings = {**replay, **settings}
+    task, algo = task or "PointCircle", algo or "space"
+    for name, key in OPTION_SETTINGS:
         if getattr(args, name) is not None:
             settings[key] = getattr(args, name)
     if args.fixed_hd:
         settings["dynamic_hd"] = False
-    baseline = _baselines(args.baseline)
-    result = train(args.task or "PointCircle", algo=args.algo or "space", baseline=baseline, run_dir=args.out,
-                   updates=args.updates, progress=not args.no_progress, **settings)
-    _print_summary(result.rows, result.run_dir)
+    if algo in NEEDS_BASELINE and not baseline:
+        from spacerl.tasks import env_id
+
+        env_id(task)  # an unknown task is the first thing to say
+        raise SpaceRLError(needs_baseline_message(algo, task, _command(args.argv)))
+    args.interrupt = (Path(args.out), updates)
+    train(task, algo=algo, baseline=baseline, run_dir=args.out, updates=updates, progress=not args.no_progress,
+          verbose=True, tensorboard=tensorboard, allow_negative_h_c=bool(args.allow_negative_h_c), **settings)
     return 0
 
 
-def cmd_baseline(args) -> int:
-    if args.baseline_command == "info":
-        from spacerl.checkpoint import load_policy
+def _interrupt_message(args) -> str:
+    """What Ctrl-C leaves behind, and the command that continues the run."""
+    generic = "interrupted: the last checkpoint is kept; continue with: spacerl train --resume DIR --updates N"
+    info = getattr(args, "interrupt", None)
+    if info is None:
+        return "interrupted"
+    run_dir, updates = info
+    from spacerl.api import read_config
+    from spacerl.checkpoint import checkpoint_update
+    from spacerl.trainer import CHECKPOINT
 
-        policy, info = load_policy(args.path)
-        print(f"{args.path}: {policy.spec}")
+    at = checkpoint_update(run_dir / CHECKPOINT)
+    if at is None:
+        return f"interrupted before the first checkpoint of {run_dir}: nothing to resume; run the same command again"
+    if updates is None:
+        try:
+            updates = read_config(run_dir).updates
+        except SpaceRLError:
+            return generic
+    return (f"interrupted: the checkpoint at update {at} is kept; continue with: "
+            f"spacerl train --resume {shlex.quote(str(run_dir))} --updates {updates}")
+
+
+def cmd_baseline(args) -> int:
+    if args.baseline_command == "list":
+        return _baseline_list()
+    if args.baseline_command == "info":
+        from spacerl.baselines import baseline_path
+        from spacerl.checkpoint import load_policy
+        from spacerl.tasks import task_name
+
+        path = baseline_path(args.path, task_name(args.task) if args.task else None)
+        policy, info = load_policy(path)
+        shown = args.path if str(path) == args.path else f"{args.path} ({path})"
+        print(f"{shown}: {policy.spec}")
         for k, v in sorted(info.items()):
             print(f"  {k}: {v}")
         return 0
     from spacerl.baseline_training import train_baseline
 
-    _check_output(args.out, "baseline file", is_dir=False)
+    check_output(args.out, "baseline file", is_dir=False)
     if args.run_dir:
-        _check_output(args.run_dir, "run directory", is_dir=True)
+        check_output(args.run_dir, "run directory", is_dir=True)
 
     info = train_baseline(args.task, args.kind, args.updates, args.batch_size, args.out, seed=args.seed,
                           eval_episodes=args.eval_episodes, progress=not args.no_progress,
@@ -247,47 +347,86 @@ def cmd_baseline(args) -> int:
     return 0
 
 
+def _baseline_list() -> int:
+    from spacerl.baselines import BUILTIN_KINDS, builtin_path, shipped_tasks
+    from spacerl.checkpoint import load_policy
+
+    print("shipped baselines (use as --baseline NAME with --task TASK; J_R discounted, J_C undiscounted, "
+          "measured on fresh episodes):")
+    for task in shipped_tasks():
+        for kind in BUILTIN_KINDS:
+            path = builtin_path(task, kind)
+            if not path.is_file():
+                continue
+            _, info = load_policy(path)
+            num = {k: f"{v:.4g}" if isinstance(v, (int, float)) else "?"
+                   for k, v in ((k, info.get(k)) for k in ("J_R", "J_R_std", "J_C", "J_C_std", "h_c"))}
+            print(f"  {task:<12} builtin:{kind:<7} J_R {num['J_R']} ± {num['J_R_std']} | "
+                  f"J_C {num['J_C']} ± {num['J_C_std']} | h_C {num['h_c']}")
+    return 0
+
+
 def cmd_plot(args) -> int:
     from spacerl.plotting import plot_learning_curves, plot_reward_vs_cumulative_cost
 
-    _check_output(args.out, "figure", is_dir=False)
+    check_output(args.out, "figure", is_dir=False)
     fn = plot_reward_vs_cumulative_cost if args.vs_cumulative_cost else plot_learning_curves
-    out = fn(args.runs, args.out, title=args.title)
+    out = fn(args.runs, args.out, title=args.title, report=lambda line: print(line, file=sys.stderr))
     print(f"wrote {out}")
     return 0
 
 
 def cmd_eval(args) -> int:
     from spacerl.config import TABLE1
-    from spacerl.evaluate import evaluate, load_run_policy, record_video
+    from spacerl.evaluate import (
+        check_video_path,
+        evaluate,
+        load_run_policy,
+        resolve_task,
+    )
 
     if args.video:
-        _check_output(args.video, "video", is_dir=False)
-    policy, info, task = load_run_policy(args.run)
+        check_output(args.video, "video", is_dir=False)
+        check_video_path(args.video)
+    policy, _, task = load_run_policy(args.run)
     task = args.task or task
     if not task or task == "custom":
-        raise SpaceRLError(f"{args.run} does not say which task it was trained on: pass --task")
-    from spacerl.baselines import PolicyBaseline
+        why = ("was trained on a custom environment (a Python factory)" if task == "custom" else
+               "does not say which task it was trained on")
+        raise SpaceRLError(f"{args.run} {why}: pass --task, a task name, a Gymnasium id or MODULE:FUNCTION "
+                           "(a function returning the environment, e.g. --task pendulum_cost:make_env)")
+    from spacerl.baselines import check_policy_fits
     from spacerl.tasks import make_vec_env, task_name
 
-    probe = make_vec_env(task, 1)
-    PolicyBaseline(policy, str(args.run)).check_spaces(probe.observation_space, probe.action_space)
-    probe.close()
+    env_source = resolve_task(task)
+    probe = make_vec_env(env_source, 1)
+    try:
+        check_policy_fits(policy, probe.observation_space, probe.action_space, f"policy {args.run}")
+    finally:
+        probe.close()
     preset = TABLE1.get(task_name(task))
-    res = evaluate(policy, task, args.episodes, seed=args.seed, gamma=preset.gamma if preset else 1.0,
+    res = evaluate(policy, env_source, args.episodes, seed=args.seed, gamma=preset.gamma if preset else 1.0,
                    deterministic=args.deterministic).summary()
     print(f"{args.run} on {task}, {res['episodes']} episodes{' (mean action)' if args.deterministic else ''}: "
           f"return {res['return'][0]:.4g} ± {res['return'][1]:.3g} | discounted {res['return_discounted'][0]:.4g} | "
           f"cost {res['cost'][0]:.4g} ± {res['cost'][1]:.3g} | length {res['length'][0]:.4g}")
     if args.video:
-        n = record_video(policy, task, args.video, seed=args.seed, deterministic=args.deterministic)
+        n = record_video_of(policy, env_source, args)
         print(f"wrote {args.video} ({n} frames)")
     return 0
+
+
+def record_video_of(policy, env_source, args) -> int:
+    from spacerl.evaluate import record_video
+
+    return record_video(policy, env_source, args.video, seed=args.seed, deterministic=args.deterministic)
 
 
 def cmd_bench(args) -> int:
     from spacerl.bench import run_benchmark
 
+    if args.out:
+        check_output(args.out, "benchmark table", is_dir=False)
     run_benchmark(args.task, args.algo, args.batch_size, args.updates, args.baseline, args.out)
     return 0
 
@@ -296,8 +435,10 @@ COMMANDS = {"train": cmd_train, "baseline": cmd_baseline, "plot": cmd_plot, "eva
 
 
 def main(argv=None) -> int:
+    argv = list(sys.argv[1:] if argv is None else argv)
     parser = build_parser()
     args = parser.parse_args(argv)
+    args.argv = argv
     try:
         if args.command == "experiment":
             from spacerl.experiments.cli import cmd_experiment
@@ -308,7 +449,7 @@ def main(argv=None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
-        print("interrupted: the last checkpoint is kept; continue with 'spacerl train --resume DIR'", file=sys.stderr)
+        print(_interrupt_message(args), file=sys.stderr)
         return 130
     except OSError as exc:  # unwritable paths, full disks, files in the way
         print(f"error: {exc}", file=sys.stderr)

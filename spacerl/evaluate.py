@@ -52,6 +52,54 @@ def load_run_policy(path: str | Path) -> tuple[Policy, dict, str | None]:
     return policy, info, task or info.get("task")
 
 
+def resolve_task(task: str):
+    """A task for :func:`evaluate`: a task name or Gymnasium id as is, or ``MODULE:FUNCTION``
+    (a function returning the environment, e.g. a run trained on a Python factory) imported
+    from the current directory or the installed packages."""
+    import importlib
+    import os
+    import sys
+
+    import gymnasium as gym
+
+    if not isinstance(task, str) or ":" not in task or task in gym.registry or task.startswith("builtin:"):
+        return task
+    module, _, name = task.partition(":")
+    if not module or not name.isidentifier():
+        return task
+    added = os.getcwd() not in sys.path
+    if added:
+        sys.path.insert(0, os.getcwd())
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        raise SpaceRLError(f"--task {task}: cannot import module {module!r} ({exc}); run from the directory "
+                           f"that holds {module}.py, or install it") from None
+    finally:
+        if added:
+            sys.path.remove(os.getcwd())
+    factory = getattr(mod, name, None)
+    if not callable(factory):
+        raise SpaceRLError(f"--task {task}: module {module!r} has no function {name!r}")
+    return factory
+
+
+def check_video_path(path: str | Path) -> None:
+    """Fail before any work when a video cannot be written (its format, or the writer missing)."""
+    import importlib.util
+
+    path = Path(path)
+    if path.suffix.lower() not in (".gif", ".mp4"):
+        raise SpaceRLError(f"cannot write a video as {path.suffix!r}: use .gif or .mp4")
+    if path.suffix.lower() == ".mp4":
+        try:
+            import imageio.v3  # noqa: F401
+        except ImportError:
+            raise SpaceRLError("writing .mp4 needs 'pip install imageio[ffmpeg]'; or write a .gif") from None
+        if importlib.util.find_spec("imageio_ffmpeg") is None and importlib.util.find_spec("av") is None:
+            raise SpaceRLError("writing .mp4 needs an ffmpeg writer: 'pip install imageio[ffmpeg]'; or write a .gif")
+
+
 def evaluate(policy: Policy, task, episodes: int, seed: int = 0, gamma: float = 1.0,
              deterministic: bool = False) -> EvalResult:
     """Run ``episodes`` episodes, one per environment copy, all stepped together."""
@@ -83,8 +131,7 @@ def evaluate(policy: Policy, task, episodes: int, seed: int = 0, gamma: float = 
 def record_video(policy: Policy, task, path: str | Path, seed: int = 0, deterministic: bool = False) -> int:
     """Render one episode to ``path`` (.gif, or .mp4 when imageio-ffmpeg is installed); returns frames."""
     path = Path(path)
-    if path.suffix.lower() not in (".gif", ".mp4"):
-        raise SpaceRLError(f"cannot write a video as {path.suffix!r}: use .gif or .mp4")
+    check_video_path(path)
     env = make_env(task, render_mode="rgb_array")
     gen = torch.Generator().manual_seed(seed)
     obs, _ = env.reset(seed=seed)

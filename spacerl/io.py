@@ -11,8 +11,8 @@ import io
 import json
 import os
 import tempfile
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Iterable, Sequence
 
 
 def atomic_write_bytes(path: str | os.PathLike, data: bytes) -> None:

@@ -8,8 +8,8 @@ and TensorBoard's ``purge_step`` hides the events of those updates.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from pathlib import Path
-from typing import Sequence
 
 from spacerl.io import atomic_write_csv, read_csv
 
@@ -37,10 +37,17 @@ class RunLogger:
             rows = read_csv(self.path) if self.path.exists() else []
             self.rows = [r for r in rows if int(r["update"]) <= last_update]
         except (KeyError, TypeError, ValueError, UnicodeDecodeError) as exc:
-            raise SpaceRLError(f"{self.path} is corrupt ({exc}); the run cannot be resumed") from None
-        if len(self.rows) != last_update:
-            raise SpaceRLError(f"{self.path} holds {len(self.rows)} rows up to update {last_update}, "
-                               f"but the checkpoint is at update {last_update}: the run directory is inconsistent")
+            raise SpaceRLError(f"{self.path} is corrupt ({exc}); the run cannot be resumed: "
+                               f"{_fresh_start(self.run_dir)}") from None
+        have = [int(r["update"]) for r in self.rows]
+        if have != list(range(1, last_update + 1)):
+            missing = sorted(set(range(1, last_update + 1)) - set(have))
+            what = (f"the rows of {_ranges(missing)} are missing" if missing else
+                    "its rows are duplicated or out of order")
+            raise SpaceRLError(
+                f"{self.path} does not match the checkpoint: the checkpoint is at update {last_update}, "
+                f"but {what} ({len(have)} of {last_update} rows; the file was cut or edited). Restore "
+                f"progress.csv from a copy and resume again, or {_fresh_start(self.run_dir)}")
         atomic_write_csv(self.path, self.columns, self.rows)
         self._purge_step = last_update + 1
 
@@ -66,3 +73,22 @@ class RunLogger:
         if self._writer is not None:
             self._writer.close()
             self._writer = None
+
+
+def _ranges(updates: list[int]) -> str:
+    """``[2, 3, 4, 7]`` → ``"updates 2–4, 7"``."""
+    parts, start = [], None
+    for i, u in enumerate(updates):
+        if start is None:
+            start = u
+        if i + 1 == len(updates) or updates[i + 1] != u + 1:
+            parts.append(str(u) if u == start else f"{start}–{u}")
+            start = None
+    return ("update " if len(updates) == 1 else "updates ") + ", ".join(parts)
+
+
+def _fresh_start(run_dir: Path) -> str:
+    import shlex
+
+    return (f'start afresh with "spacerl train --config {shlex.quote(str(run_dir / "config.json"))} '
+            '--out NEW_DIR"')

@@ -209,7 +209,7 @@ def test_plot_and_eval_bad_input(tmp_path, capsys):
 
 def test_console_script_error_has_no_traceback(tmp_path):
     out = subprocess.run([sys.executable, "-m", "spacerl.cli", "train", "--task", "Nope", "--out", str(tmp_path / "x")],
-                         capture_output=True, text=True)
+                         capture_output=True, text=True, check=False)
     assert out.returncode == 2 and "Traceback" not in out.stderr and out.stderr.startswith("error:")
 
 
@@ -264,7 +264,7 @@ def test_crafted_policy_sizes_and_checkpoint_state(tmp_path, trained, capsys):
     ck = d / "checkpoint.safetensors"
     with safe_open(ck, "pt") as f:
         meta = json.loads(f.metadata()["spacerl"])
-        tensors = {k: f.get_tensor(k) for k in f.keys()}
+        tensors = {k: f.get_tensor(k) for k in f.keys()}  # noqa: SIM118 (safe_open is not iterable)
     meta["state"]["update"] = "2"
     save_file(tensors, ck, metadata={"spacerl": json.dumps(meta)})
     rc, _, err = run(capsys, "train", "--resume", d, "--updates", "3", "--no-progress")
