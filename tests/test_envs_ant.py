@@ -124,6 +124,16 @@ class Reference:
         return np.array([np.concatenate([d.qpos, d.qvel, c]) for d, c in zip(self.d, com)])
 
 
+def check_against_reference(robots, ref):
+    """The physics state bit for bit; the COM (numpy kinematics vs MuJoCo's) to rounding."""
+    obs, expected = robots.observation(), ref.obs()
+    np.testing.assert_array_equal(bits(obs[:, :29]), bits(expected[:, :29]))
+    np.testing.assert_allclose(obs[:, 29:], expected[:, 29:], rtol=0, atol=1e-12)
+    com, com_vel = ref.com()
+    np.testing.assert_allclose(robots.com, com, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(robots.com_vel, com_vel, rtol=0, atol=1e-12)
+
+
 @pytest.mark.parametrize("backend", BACKENDS)
 @pytest.mark.parametrize("nthread", [1, 2, 3])
 def test_batched_stepping_equals_mj_step_bit_for_bit(backend, nthread):
@@ -135,7 +145,7 @@ def test_batched_stepping_equals_mj_step_bit_for_bit(backend, nthread):
     robots.reset(np.arange(n), draws)
     for i in range(n):
         ref.reset(i, draws[i])
-    np.testing.assert_array_equal(bits(robots.observation()), bits(ref.obs()))
+    check_against_reference(robots, ref)
     for t in range(60):
         actions = rng.uniform(-200, 200, size=(n, 8))  # some outside the bounds
         robots.step(robots.clip_actions(actions))
@@ -146,10 +156,7 @@ def test_batched_stepping_equals_mj_step_bit_for_bit(backend, nthread):
             robots.reset(idx, d)
             for j, i in enumerate(idx):
                 ref.reset(i, d[j])
-        np.testing.assert_array_equal(bits(robots.observation()), bits(ref.obs()))
-        com, com_vel = ref.com()
-        np.testing.assert_array_equal(bits(robots.com), bits(com))
-        np.testing.assert_array_equal(bits(robots.com_vel), bits(com_vel))
+        check_against_reference(robots, ref)
         for i in (0, n - 1):  # the whole integration state, warm start and controls included
             d = robots.state_data(i)
             np.testing.assert_array_equal(bits(d.qacc_warmstart), bits(ref.d[i].qacc_warmstart))
@@ -237,6 +244,26 @@ def test_com_and_its_velocity_are_the_torso_subtree_values():
     fd = (robots.com - before) / 0.02
     mid = 0.5 * (vel_before + robots.com_vel)
     assert np.median(np.abs(fd - mid)) < 0.1 * max(np.median(np.abs(mid)), 1e-3) + 1e-3
+
+
+def test_com_at_arbitrary_states():
+    """Any joint angles (beyond the limits too), any orientation, unnormalised quaternions."""
+    n = 300
+    rng = np.random.default_rng(9)
+    qpos = np.column_stack([rng.uniform(-5, 5, (n, 3)), rng.normal(size=(n, 4)), rng.uniform(-4, 4, (n, 8))])
+    qvel = rng.normal(scale=3.0, size=(n, 14))
+    robots = AntRobots(n)
+    robots.set_state(np.arange(n), qpos, qvel)
+    m = model()
+    d = mujoco.MjData(m)
+    torso = m.body("torso").id
+    for i in range(n):
+        d.qpos[:] = qpos[i]
+        d.qvel[:] = qvel[i]
+        mujoco.mj_forward(m, d)
+        np.testing.assert_allclose(robots.com[i], d.subtree_com[torso], rtol=0, atol=1e-12)
+        np.testing.assert_allclose(robots.com_vel[i], d.subtree_linvel[torso], rtol=0, atol=1e-11)
+        np.testing.assert_allclose(robots.com_vel[i], d.sensordata[3:6], rtol=0, atol=1e-11)
 
 
 def test_standing_still_does_not_fall():

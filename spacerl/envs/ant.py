@@ -16,16 +16,20 @@ robot of the CPO ant tasks), not taken from Gymnasium's Ant-v5, which is a diffe
   quaternion too, as rllab does; MuJoCo normalises it when it uses it).
 
 Observation of the robot (32): qpos (15), qvel (14) and the torso's subtree centre of mass
-(3, a ``subtreecom`` sensor), all at the state after the step; ``com_vel`` (the circle's
-velocity) is the ``subtreelinvel`` sensor. The episode must end (:meth:`AntRobots.fallen`)
-when the state is not finite — MuJoCo itself replaces a diverged state by the model's default
-and raises a warning counter, which counts as a fall too — or torso z (qpos[2]) leaves
-[0.2, 1.0].
+(3), all at the state after the step; ``com_vel`` (the circle's velocity) is that centre of
+mass's linear velocity. They are the quantities of the model's ``subtreecom`` and
+``subtreelinvel`` sensors, but computed here in numpy for all copies at once
+(:class:`SubtreeCom`: the ant's forward kinematics in closed form, equal to MuJoCo's to
+rounding, ~1e-15), which saves the extra position and velocity stages MuJoCo would run after
+each step to make its sensors current (≈ 18 % of an RK4 step). The episode must end
+(:meth:`AntRobots.fallen`) when the state is not finite — MuJoCo itself replaces a diverged
+state by the model's default and raises a warning counter, which counts as a fall too — or
+torso z (qpos[2]) leaves [0.2, 1.0].
 
 Stepping: every copy advances in one C call, with :class:`mujoco.batch.Batch` (mujoco ≥
 4.0.1) when the installed mujoco has it, else with threads that each loop ``mj_step`` over a
-slice of per-copy ``MjData`` (mujoco releases the GIL). Both give, bit for bit, what one
-``MjData`` stepped with ``mj_step`` (then ``mj_forward`` for the sensors) gives.
+slice of per-copy ``MjData`` (mujoco releases the GIL). Both give, bit for bit, the state
+(qpos, qvel, warm start) that one ``MjData`` stepped with ``mj_step`` has.
 """
 
 from __future__ import annotations
@@ -39,7 +43,7 @@ import numpy as np
 
 from spacerl.envs.robots import Robots
 
-__all__ = ["ANT_XML", "INIT_QPOS", "AntRobots", "batch_available", "default_threads"]
+__all__ = ["ANT_XML", "INIT_QPOS", "AntRobots", "SubtreeCom", "batch_available", "default_threads"]
 
 #: The rllab ant (SPEC §5). The legs, their joints and the actuator order follow rllab's
 #: ``ant.xml``; the ``follow`` camera tracks the torso's subtree centre of mass from behind.
@@ -186,37 +190,31 @@ class _BatchSims:
     def __init__(self, model: mujoco.MjModel, nsim: int, nthread: int):
         from mujoco import batch
 
-        # persistent: one MjData per copy, so a step continues from the position and velocity
-        # stages computed at the end of the previous one (for the sensors) at no extra cost
-        self._b = batch.Batch(model, nsim, nthread, persistent=True)
+        # not persistent: an MjData per thread, loaded from each copy's state row (which holds
+        # the warm start, so the result is bit-identical to one MjData per copy); a persistent
+        # batch measured slower here, its 200 MjData do not stay in cache
+        self._b = batch.Batch(model, nsim, nthread, persistent=False)
         self.qpos = self._b.bind("qpos")  # live views of the state rows
         self.qvel = self._b.bind("qvel")
         self.ctrl = self._b.bind("ctrl")
-        self.sensordata = self._b.bind("sensordata")  # read-only output, refreshed by each call
         self._warning = self._b.warning  # (nsim, mjNWARNING, 2): lastinfo, number
-        self._vel = int(mujoco.mjtStage.mjSTAGE_VEL)
 
     def step(self) -> np.ndarray:
-        """mj_step every copy with its ``ctrl``, then its sensors at the new state; returns
-        the copies whose state MuJoCo found diverged (and replaced by the default)."""
-        self._b.step(stage=self._vel)
+        """mj_step every copy with its ``ctrl``; returns the copies whose state MuJoCo found
+        diverged (and replaced by the model's default)."""
+        self._b.step()
         counts = self._warning[:, _BAD, 1]  # a view
         bad = counts.any(axis=1)
         if bad.any():
             counts[bad] = 0
         return bad
 
-    def reset(self, idx: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
-        """``mj_resetData`` the copies ``idx`` (sorted), set their state, compute their sensors;
-        returns which of them MuJoCo found diverged already."""
-        b = self._b
-        b.reset(idx, stage=int(mujoco.mjtStage.mjSTAGE_NONE))
+    def reset(self, idx: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
+        """``mj_resetData`` the copies ``idx`` (sorted), then set their qpos and qvel."""
+        self._b.reset(idx, stage=int(mujoco.mjtStage.mjSTAGE_NONE))
         self.qpos[idx] = qpos
         self.qvel[idx] = qvel
-        b.forward(idx, stage=self._vel)
-        bad = self._warning[idx, _BAD, 1].any(axis=1)
         self._warning[idx] = 0
-        return bad
 
     def data(self, i: int, out: mujoco.MjData) -> None:
         self._b.get_data(i, out)
@@ -225,8 +223,8 @@ class _BatchSims:
 class _ThreadedSims:
     """The fallback: one ``MjData`` per copy, ``nthread`` threads each stepping a slice of them.
 
-    The gathered arrays ``qpos``/``qvel``/``ctrl``/``sensordata`` have the batch's layout; the
-    copies' MjData are the state, the arrays are copied in (ctrl) and out (the rest) per step.
+    The gathered arrays ``qpos``/``qvel``/``ctrl`` have the batch's layout; the copies' MjData
+    hold the state, ``ctrl`` is copied in and ``qpos``/``qvel`` out at each step.
     """
 
     backend = "threads"
@@ -237,7 +235,6 @@ class _ThreadedSims:
         self.qpos = np.zeros((nsim, model.nq))
         self.qvel = np.zeros((nsim, model.nv))
         self.ctrl = np.zeros((nsim, model.nu))
-        self.sensordata = np.zeros((nsim, model.nsensordata))
         self._bad = np.zeros(nsim, dtype=bool)
         nthread = max(1, min(int(nthread), nsim))
         bounds = np.linspace(0, nsim, nthread + 1).astype(int)
@@ -246,13 +243,12 @@ class _ThreadedSims:
 
     def _step_slice(self, rows: range) -> None:
         m, datas = self.model, self.datas
-        qpos, qvel, ctrl, sens, bad = self.qpos, self.qvel, self.ctrl, self.sensordata, self._bad
-        step, forward = mujoco.mj_step, mujoco.mj_forward
+        qpos, qvel, ctrl, bad = self.qpos, self.qvel, self.ctrl, self._bad
+        step = mujoco.mj_step
         for i in rows:
             d = datas[i]
             d.ctrl[:] = ctrl[i]
             step(m, d)
-            forward(m, d)
             w = d.warning
             bad[i] = any(w[k].number for k in _BAD_STATE_WARNINGS)
             if bad[i]:
@@ -260,7 +256,6 @@ class _ThreadedSims:
                     w[k].number = 0
             qpos[i] = d.qpos
             qvel[i] = d.qvel
-            sens[i] = d.sensordata
 
     def step(self) -> np.ndarray:
         if self._pool is None:
@@ -271,19 +266,16 @@ class _ThreadedSims:
                 f.result()
         return self._bad.copy()
 
-    def reset(self, idx: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> np.ndarray:
+    def reset(self, idx: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
         m = self.model
         for j, i in enumerate(idx):
             d = self.datas[i]
             mujoco.mj_resetData(m, d)
             d.qpos[:] = qpos[j]
             d.qvel[:] = qvel[j]
-            mujoco.mj_forward(m, d)
             self.qpos[i] = d.qpos
             self.qvel[i] = d.qvel
             self.ctrl[i] = d.ctrl
-            self.sensordata[i] = d.sensordata
-        return np.zeros(len(idx), dtype=bool)  # mj_forward does not check the state
 
     def data(self, i: int, out: mujoco.MjData) -> None:
         mujoco.mj_copyData(out, self.model, self.datas[i])
@@ -292,6 +284,129 @@ class _ThreadedSims:
         pool = getattr(self, "_pool", None)
         if pool is not None:
             pool.shutdown(wait=False)
+
+
+def _rotation_terms(axis: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rodrigues: Rot(axis, θ)·v = t₀ + t₁ cos θ + t₂ sin θ; returns ``[t₀, t₁, t₂]``."""
+    along = axis * np.dot(axis, v)
+    return np.array([along, v - along, np.cross(axis, v)])
+
+
+class SubtreeCom:
+    """The torso's subtree centre of mass and its velocity, for many ant states at once.
+
+    The ant's tree is a torso (free joint) with legs of a fixed body, a hinged body and a
+    second hinged body; every body has the identity orientation in its parent and every
+    joint sits at its body's origin (checked against the model). In the torso frame the
+    centre of mass of the whole tree is then ``c₀ + Σ_legs B(θ, φ)·W``, with the basis
+    ``B = (cos θ, sin θ, cos φ, sin φ, cos φ cos θ, cos φ sin θ, sin φ cos θ, sin φ sin θ)`` of
+    each leg's hip θ and ankle φ and constant vectors ``W`` from the model (Rodrigues'
+    formula applied twice); its time derivative has the same ``W``. The torso pose (position,
+    quaternion normalised as MuJoCo does) and velocity (free-joint qvel: world linear, local
+    angular) carry both to the world frame.
+    """
+
+    def __init__(self, model: mujoco.MjModel, root: str = "torso"):
+        m = model
+        torso = m.body(root).id
+        if not (np.allclose(m.body_quat, [1.0, 0.0, 0.0, 0.0]) and np.allclose(m.jnt_pos, 0.0)):
+            raise ValueError("SubtreeCom needs identity body orientations and joints at the body origins")
+        children = {b: [c for c in range(1, m.nbody) if m.body_parentid[c] == b and c != b] for b in range(m.nbody)}
+        mass = m.body_mass
+        c0 = mass[torso] * m.body_ipos[torso]
+        w, qadr, dadr = [], [[], []], [[], []]
+        for b0 in children[torso]:
+            chain = [b0]
+            while children[chain[-1]]:
+                if len(children[chain[-1]]) != 1:
+                    raise ValueError("SubtreeCom: a leg must be a chain of bodies")
+                chain.append(children[chain[-1]][0])
+            if len(chain) != 3 or m.body_jntnum[b0] != 0 or any(m.body_jntnum[b] != 1 for b in chain[1:]):
+                raise ValueError("SubtreeCom: a leg must be a fixed body, then two hinged bodies")
+            b0, b1, b2 = chain
+            j1, j2 = m.body_jntadr[b1], m.body_jntadr[b2]
+            if m.jnt_type[j1] != mujoco.mjtJoint.mjJNT_HINGE or m.jnt_type[j2] != mujoco.mjtJoint.mjJNT_HINGE:
+                raise ValueError("SubtreeCom: leg joints must be hinges")
+            k1, k2 = m.jnt_axis[j1], m.jnt_axis[j2]
+            o1 = m.body_pos[b0] + m.body_pos[b1]  # the hip, in the torso frame
+            t_i1 = _rotation_terms(k1, m.body_ipos[b1])  # R₁·ipos₁
+            t_p2 = _rotation_terms(k1, m.body_pos[b2])  # R₁·pos₂ (the ankle)
+            # R₁·R₂·ipos₂ = Σ_ij g_i(φ) h_j(θ) f[i, j] with g, h = (1, cos, sin)
+            f = np.array([_rotation_terms(k1, e) for e in _rotation_terms(k2, m.body_ipos[b2])])
+            m0, m1, m2 = mass[b0], mass[b1], mass[b2]
+            c0 = c0 + m0 * (m.body_pos[b0] + m.body_ipos[b0]) + (m1 + m2) * o1
+            c0 = c0 + m1 * t_i1[0] + m2 * (t_p2[0] + f[0, 0])
+            w.append([
+                m1 * t_i1[1] + m2 * (t_p2[1] + f[0, 1]),  # cos θ
+                m1 * t_i1[2] + m2 * (t_p2[2] + f[0, 2]),  # sin θ
+                m2 * f[1, 0], m2 * f[2, 0],  # cos φ, sin φ
+                m2 * f[1, 1], m2 * f[1, 2], m2 * f[2, 1], m2 * f[2, 2],  # cφcθ, cφsθ, sφcθ, sφsθ
+            ])
+            for k, j in enumerate((j1, j2)):
+                qadr[k].append(m.jnt_qposadr[j])
+                dadr[k].append(m.jnt_dofadr[j])
+        total = mass[list(self._subtree(children, torso))].sum()
+        self.nleg = len(w)
+        self.c0 = c0 / total
+        # rows ordered (basis function, leg) to match B.reshape(n, -1) below
+        self.weights = np.array(w).transpose(1, 0, 2).reshape(8 * self.nleg, 3) / total
+        self.qadr = np.array(qadr[0] + qadr[1])  # hips, then ankles
+        self.dadr = np.array(dadr[0] + dadr[1])
+
+    @staticmethod
+    def _subtree(children: dict, root: int):
+        stack = [root]
+        while stack:
+            b = stack.pop()
+            yield b
+            stack.extend(children[b])
+
+    def __call__(self, qpos: np.ndarray, qvel: np.ndarray, com: np.ndarray, com_vel: np.ndarray) -> None:
+        """Write the subtree COM and its velocity of the states ``(qpos, qvel)`` into ``com``
+        and ``com_vel`` (``(n, 3)`` each)."""
+        n, nleg = len(qpos), self.nleg
+        angle = qpos[:, self.qadr]
+        cos, sin = np.cos(angle), np.sin(angle)
+        c1, c2, s1, s2 = cos[:, :nleg], cos[:, nleg:], sin[:, :nleg], sin[:, nleg:]
+        basis = np.empty((n, 8, nleg))
+        basis[:, 0], basis[:, 1], basis[:, 2], basis[:, 3] = c1, s1, c2, s2
+        cc, cs, sc, ss = basis[:, 4], basis[:, 5], basis[:, 6], basis[:, 7]
+        np.multiply(c2, c1, out=cc)
+        np.multiply(c2, s1, out=cs)
+        np.multiply(s2, c1, out=sc)
+        np.multiply(s2, s1, out=ss)
+        rate = qvel[:, self.dadr]
+        dt, dp = rate[:, :nleg], rate[:, nleg:]  # θ', φ'
+        deriv = np.empty((n, 8, nleg))
+        deriv[:, 0] = -s1 * dt
+        deriv[:, 1] = c1 * dt
+        deriv[:, 2] = -s2 * dp
+        deriv[:, 3] = c2 * dp
+        deriv[:, 4] = -sc * dp - cs * dt
+        deriv[:, 5] = -ss * dp + cc * dt
+        deriv[:, 6] = cc * dp - ss * dt
+        deriv[:, 7] = cs * dp + sc * dt
+        local = (basis.reshape(n, -1) @ self.weights + self.c0).T  # (3, n), torso frame
+        local_vel = (deriv.reshape(n, -1) @ self.weights).T
+        qw, qx, qy, qz = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
+        inv = 1.0 / np.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        u = (qx * inv, qy * inv, qz * inv)
+        qw = qw * inv
+        omega = qvel[:, 3:6].T  # the free joint's angular velocity, in the torso frame
+        wxc = _cross(omega, local)
+        moving = (wxc[0] + local_vel[0], wxc[1] + local_vel[1], wxc[2] + local_vel[2])
+        for out, v, origin in ((com, local, qpos), (com_vel, moving, qvel)):
+            # rotate by the unit quaternion (qw, u): v + qw·t + u × t with t = 2 u × v
+            t = _cross(u, v)
+            t = (2.0 * t[0], 2.0 * t[1], 2.0 * t[2])
+            ut = _cross(u, t)
+            for k in range(3):
+                out[:, k] = origin[:, k] + v[k] + qw * t[k] + ut[k]
+
+
+def _cross(a, b):
+    """Cross product of vectors given as three component arrays."""
+    return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
 class AntRobots(Robots):
@@ -332,8 +447,7 @@ class AntRobots(Robots):
         self.action_low = ctrl[:, 0].copy()
         self.action_high = ctrl[:, 1].copy()
         self.torso_id = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, "torso")
-        self._com_adr = int(model.sensor("torso_com").adr[0])
-        self._vel_adr = int(model.sensor("torso_com_vel").adr[0])
+        self._subtree_com = SubtreeCom(model)
         sims = _BatchSims if backend == "batch" else _ThreadedSims
         self._sims = sims(model, n, self.nthread)
         self.backend = self._sims.backend
@@ -344,10 +458,14 @@ class AntRobots(Robots):
         self._diverged = np.zeros(n, dtype=bool)
         self.reset(np.arange(n), np.zeros((n, self.reset_draws)))
 
-    def _read_sensors(self) -> None:
-        s = self._sims.sensordata
-        np.copyto(self.com, s[:, self._com_adr : self._com_adr + 3])
-        np.copyto(self.com_vel, s[:, self._vel_adr : self._vel_adr + 3])
+    def _update_com(self, idx: np.ndarray | None = None) -> None:
+        if idx is None:
+            self._subtree_com(self.qpos, self.qvel, self.com, self.com_vel)
+            return
+        com, vel = np.empty((len(idx), 3)), np.empty((len(idx), 3))
+        self._subtree_com(self.qpos[idx], self.qvel[idx], com, vel)
+        self.com[idx] = com
+        self.com_vel[idx] = vel
 
     def reset(self, idx: np.ndarray, draws: np.ndarray) -> None:
         idx = np.asarray(idx, dtype=np.int64).reshape(-1)
@@ -377,13 +495,14 @@ class AntRobots(Robots):
     def _set_sorted(self, idx: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
         if idx[0] < 0 or idx[-1] >= self.num_envs:
             raise IndexError(f"copy index out of range for {self.num_envs} copies")
-        self._diverged[idx] = self._sims.reset(idx, qpos, qvel)
-        self._read_sensors()
+        self._sims.reset(idx, qpos, qvel)
+        self._diverged[idx] = False
+        self._update_com(idx)
 
     def step(self, actions: np.ndarray) -> None:
         np.copyto(self._sims.ctrl, actions)
         self._diverged |= self._sims.step()
-        self._read_sensors()
+        self._update_com()
 
     def observation(self, idx: np.ndarray | None = None) -> np.ndarray:
         if idx is None:
