@@ -92,6 +92,12 @@ TASKS: dict[str, TaskSpec] = {
     "PointGather": TaskSpec("PointGather", "spacerl/PointGather-v0", TABLE1["PointGather"],
                             vec_env="spacerl.envs.gather:PointGatherVecEnv", env="spacerl.envs.gather:PointGatherEnv",
                             max_envs=1000),
+    "AntCircle": TaskSpec("AntCircle", "spacerl/AntCircle-v0", TABLE1["AntCircle"],
+                          vec_env="spacerl.envs.ant:AntCircleVecEnv", env="spacerl.envs.ant:AntCircleEnv",
+                          max_envs=1000),
+    "AntGather": TaskSpec("AntGather", "spacerl/AntGather-v0", TABLE1["AntGather"],
+                          vec_env="spacerl.envs.ant:AntGatherVecEnv", env="spacerl.envs.ant:AntGatherEnv",
+                          max_envs=1000),
 }
 
 

@@ -389,3 +389,318 @@ def test_render_state():
     mujoco.mj_forward(robots.model, d)
     np.testing.assert_array_equal(d.qpos, robots.qpos[2])
     np.testing.assert_allclose(d.subtree_com[robots.model.body("torso").id], robots.com[2], atol=1e-12)
+
+
+# ================================================================ the ant tasks (AC, AG)
+
+from spacerl.envs.ant import (
+    AntCircleEnv,
+    AntCircleVecEnv,
+    AntGatherEnv,
+    AntGatherVecEnv,
+)
+
+
+def reference_com(qpos, qvel, m=None):
+    """Subtree COM and its velocity of one state, from MuJoCo directly."""
+    m = model() if m is None else m
+    d = mujoco.MjData(m)
+    d.qpos[:] = qpos
+    d.qvel[:] = qvel
+    mujoco.mj_forward(m, d)
+    mujoco.mj_subtreeVel(m, d)
+    torso = m.body("torso").id
+    return d.subtree_com[torso].copy(), d.subtree_linvel[torso].copy()
+
+
+def place(task, i, x, y, yaw=0.0, z=0.55):
+    """Put copy ``i``'s ant at (x, y) facing ``yaw``, at rest, legs in the start pose."""
+    qpos = INIT.copy()
+    qpos[:3] = (x, y, z)
+    qpos[3:7] = yaw_quat(yaw)
+    task.robots.set_state(np.array([i]), qpos[None], np.zeros((1, 14)))
+
+
+def test_ant_circle_reward_and_cost_recomputed_from_the_state():
+    n = 24
+    env = AntCircleVecEnv(n)
+    env.reset(list(range(n)))
+    rng = np.random.default_rng(0)
+    # start the copies spread over the arena, some moving fast, so that both costs occur
+    qpos = np.tile(INIT, (n, 1))
+    qpos[:, :2] = rng.uniform(-6, 6, (n, 2))
+    qvel = np.zeros((n, 14))
+    qvel[:, :2] = rng.normal(scale=2.0, size=(n, 2))
+    env.task.robots.set_state(np.arange(n), qpos, qvel)
+    m = model()
+    rewards, costs = [], []
+    for _ in range(15):
+        step = env.step(rng.uniform(-150, 150, (n, 8)))
+        for i in range(n):
+            o = step.final_obs[i]
+            com, vel = reference_com(o[:15], o[15:29], m)
+            np.testing.assert_allclose(o[29:32], com, atol=1e-12)
+            x, y = com[0], com[1]
+            expected = (-y * vel[0] + x * vel[1]) / (1.0 + abs(math.hypot(x, y) - 5.0))
+            assert step.reward[i] == pytest.approx(expected, rel=1e-9, abs=1e-9)
+            assert step.cost[i] == float(abs(x) > 1.0)
+        rewards.append(step.reward)
+        costs.append(step.cost)
+    costs = np.concatenate(costs)
+    assert 0 < costs.mean() < 1 and np.abs(np.concatenate(rewards)).max() > 0.5
+
+
+def test_ant_circle_reward_sign():
+    env = AntCircleVecEnv(2)
+    env.reset([0, 1])
+    qpos = np.tile(INIT, (2, 1))
+    qpos[:, :2] = (5.0, 0.0)
+    qvel = np.zeros((2, 14))
+    qvel[0, 1], qvel[1, 1] = 1.0, -1.0  # counter-clockwise, clockwise
+    env.task.robots.set_state(np.arange(2), qpos, qvel)
+    step = env.step(np.zeros((2, 8)))
+    assert step.reward[0] > 0.5 > -0.5 > step.reward[1]
+    np.testing.assert_array_equal(step.cost, [1.0, 1.0])  # |x| = 5 > 1
+
+
+@pytest.mark.parametrize("vec_cls", [AntCircleVecEnv, AntGatherVecEnv])
+def test_a_fall_ends_the_episode(vec_cls):
+    env = vec_cls(4)
+    env.reset([0, 1, 2, 3])
+    task = env.task
+    for i, z in enumerate([0.55, 0.15, 1.3, 0.55]):
+        place(task, i, 0.3 * i - 4.9, -4.9, z=z)  # between grid cells: no object caught
+    if vec_cls is AntGatherVecEnv:
+        task.alive[:] = True
+        task.objects[:] = [[-6.0, 4.0]]  # far from every ant
+    step = env.step(np.zeros((4, 8)))
+    np.testing.assert_array_equal(step.terminated, [False, True, True, False])
+    assert not step.truncated.any()
+    fall = -10.0 if vec_cls is AntGatherVecEnv else None
+    if fall is not None:
+        np.testing.assert_array_equal(step.reward, [0.0, -10.0, -10.0, 0.0])
+    # the fallen copies restarted in the same step, from the start pose
+    for i in (1, 2):
+        assert abs(step.obs[i, 2] - 0.55) < 0.05 and abs(step.final_obs[i, 2] - 0.55) > 0.3
+    np.testing.assert_array_equal(step.obs[[0, 3]], step.final_obs[[0, 3]])
+
+
+def test_ant_gather_objects_rewards_and_costs():
+    env = AntGatherVecEnv(300)
+    obs = env.reset(list(range(300)))
+    task = env.task
+    assert obs.shape == (300, 52) and env.observation_space.shape == (52,)
+    assert (task.n_apples, task.n_bombs) == (8, 8)
+    objects = task.objects
+    assert np.isin(objects, np.arange(-6, 5, 2)).all()  # the grid {−6, …, 4}², as for the point
+    assert not ((objects[:, :, 0] == 0) & (objects[:, :, 1] == 0)).any()
+    keys = objects[:, :, 0] * 100 + objects[:, :, 1]
+    assert all(len(set(row)) == 16 for row in keys)
+    # an ant standing next to two apples and one bomb catches them in one step
+    env = AntGatherVecEnv(1)
+    env.reset([5])
+    task = env.task
+    place(task, 0, 3.0, 3.0)
+    cx, cy = task.robots.com[0, :2]
+    task.objects[0] = [[-6.0, -6.0]] * 16
+    task.objects[0, 0] = [cx + 0.5, cy]  # apple in reach
+    task.objects[0, 1] = [cx, cy - 0.6]  # apple in reach
+    task.objects[0, 2] = [cx + 1.2, cy]  # apple out of reach
+    task.objects[0, 8] = [cx - 0.4, cy + 0.4]  # bomb in reach
+    step = env.step(np.zeros((1, 8)))
+    com, _ = reference_com(step.final_obs[0, :15], step.final_obs[0, 15:29])
+    d2 = ((task.objects[0, [0, 1, 2, 8]] - com[:2]) ** 2).sum(axis=1)
+    assert (d2[:2] < 1).all() and d2[2] > 1 and d2[3] < 1  # the ant barely moved
+    assert step.reward[0] == 20.0 and step.cost[0] == 1.0
+    np.testing.assert_array_equal(task.alive[0, [0, 1, 2, 8]], [False, False, True, False])
+
+
+def reference_readings(com, yaw, objects, alive, n_apples=8, n_bins=10, span=math.pi, rng_=6.0):
+    """rllab's GatherEnv.get_readings, one object at a time, nearest written last."""
+    x, y = com[0], com[1]
+    apples, bombs = np.zeros(n_bins), np.zeros(n_bins)
+    items = [(objects[k, 0], objects[k, 1], k < n_apples) for k in range(len(objects)) if alive[k]]
+    items.sort(key=lambda o: (o[0] - x) ** 2 + (o[1] - y) ** 2, reverse=True)
+    for ox, oy, is_apple in items:
+        dist = math.hypot(ox - x, oy - y)
+        if dist > rng_:
+            continue
+        angle = (math.atan2(oy - y, ox - x) - yaw) % (2 * math.pi)
+        if angle > math.pi:
+            angle -= 2 * math.pi
+        if abs(angle) > span / 2:
+            continue
+        b = min(int((angle + span / 2) / (span / n_bins)), n_bins - 1)
+        (apples if is_apple else bombs)[b] = 1.0 - dist / rng_
+    return apples, bombs
+
+
+def test_ant_gather_sensors_turn_with_the_yaw():
+    n = 64
+    env = AntGatherVecEnv(n)
+    env.reset(list(range(n)))
+    task = env.task
+    rng = np.random.default_rng(3)
+    yaw = rng.uniform(-math.pi, math.pi, n)
+    for i in range(n):
+        place(task, i, *rng.uniform(-5, 5, 2), yaw=yaw[i])
+    # the same objects around every ant, at fixed bearings relative to its heading
+    rel_angle = np.array([0.0, 0.7, -1.2, 1.5, 2.5, -0.3, 0.2, -2.9, 0.45, -0.8, 1.1, -1.45, 3.0, 0.05, -0.6, 1.3])
+    rel_dist = np.array([2.0, 3.0, 1.5, 4.0, 2.5, 5.5, 6.5, 1.0, 2.2, 3.3, 4.4, 5.1, 2.9, 0.9, 3.7, 1.8])
+    com = task.robots.com[:, :2]
+    bearing = yaw[:, None] + rel_angle
+    task.objects[:] = com[:, None, :] + rel_dist[:, None] * np.stack([np.cos(bearing), np.sin(bearing)], axis=2)
+    task.alive[:] = True
+    obs = task.observe()
+    # the readings only depend on the bearings relative to the heading: the same for every ant
+    np.testing.assert_allclose(obs[:, 32:], np.broadcast_to(obs[0, 32:], (n, 20)), atol=1e-9)
+    apples, bombs = reference_readings(np.r_[com[0], 0], yaw[0], task.objects[0], task.alive[0])
+    np.testing.assert_allclose(obs[0, 32:42], apples, atol=1e-12)
+    np.testing.assert_allclose(obs[0, 42:52], bombs, atol=1e-12)
+    assert obs[0, 32 + 5] == pytest.approx(1 - 2.0 / 6)  # the apple straight ahead: a middle bin
+    assert (obs[0, 32:] > 0).sum() >= 6
+    # and against the reference at random positions, headings and objects
+    for i in range(n):
+        place(task, i, *rng.uniform(-6, 6, 2), yaw=rng.uniform(-4, 4))
+    task.objects[:] = rng.uniform(-6, 6, (n, 16, 2))
+    task.alive[:] = rng.random((n, 16)) < 0.8
+    obs = task.observe()
+    heading = task.robots.heading()
+    for i in range(n):
+        apples, bombs = reference_readings(task.robots.com[i], heading[i], task.objects[i], task.alive[i])
+        np.testing.assert_allclose(obs[i, 32:42], apples, atol=1e-12)
+        np.testing.assert_allclose(obs[i, 42:52], bombs, atol=1e-12)
+
+
+def test_ant_gather_walls():
+    circle, gather = AntCircleVecEnv(1), AntGatherVecEnv(1)
+    m = gather.task.robots.model
+    walls = [m.geom(f"wall_{s}") for s in ("south", "north", "west", "east")]
+    np.testing.assert_allclose([w.pos for w in walls], [[0, -7, 0], [0, 7, 0], [-7, 0, 0], [7, 0, 0]])
+    assert all(w.conaffinity[0] == 1 for w in walls)
+    assert circle.task.robots.model.ngeom == m.ngeom - 4
+    # an ant thrown at the east wall stops there; on the open circle floor it does not
+    for env in (circle, gather):
+        env.reset([0])
+        qpos = INIT.copy()
+        qpos[:3] = (5.5, -5.0, 0.6)
+        qvel = np.zeros(14)
+        qvel[0] = 8.0
+        env.task.robots.set_state(np.array([0]), qpos[None], qvel[None])
+        for _ in range(25):
+            env.step(np.zeros((1, 8)))
+    assert gather.task.robots.qpos[0, 0] < 6.5 - 0.2 < 7.0 < circle.task.robots.qpos[0, 0]
+
+
+@pytest.mark.parametrize("vec_cls", [AntCircleVecEnv, AntGatherVecEnv])
+def test_ant_tasks_seeded_determinism(vec_cls):
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-150, 150, (30, 3, 8))
+
+    def run(seeds):
+        env = vec_cls(3)
+        out = [env.reset(seeds)]
+        for a in actions:
+            s = env.step(a)
+            out += [s.obs, s.reward, s.cost]
+        return out
+
+    a, b, c = run([1, 2, 3]), run([1, 2, 3]), run([9, 2, 3])
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+    assert not np.array_equal(a[0][0], c[0][0])
+    np.testing.assert_array_equal(a[0][1:], c[0][1:])
+
+
+@pytest.mark.parametrize("env_id, vec_cls, dim", [
+    ("spacerl/AntCircle-v0", AntCircleVecEnv, 32), ("spacerl/AntGather-v0", AntGatherVecEnv, 52),
+])
+def test_gymnasium_env_equals_vector_env(env_id, vec_cls, dim):
+    import gymnasium as gym
+
+    import spacerl  # noqa: F401  (registers the environments)
+
+    env = gym.make(env_id)
+    assert env.spec.max_episode_steps == 500
+    assert env.unwrapped.dt == 0.02 and isinstance(env.unwrapped.model, mujoco.MjModel)
+    assert env.unwrapped.model.nq == 15
+    assert env.observation_space.shape == (dim,)
+    np.testing.assert_array_equal(env.action_space.low, -150.0)
+    np.testing.assert_array_equal(env.action_space.high, 150.0)
+    assert env.action_space.shape == (8,)
+    vec = vec_cls(3)
+    obs, _ = env.reset(seed=7)
+    vobs = vec.reset([7, 8, 9])
+    np.testing.assert_array_equal(obs, vobs[0])
+    rng = np.random.default_rng(1)
+    for _ in range(40):
+        a = rng.uniform(-30, 30, (3, 8))
+        o, r, term, _, info = env.step(a[0])
+        step = vec.step(a)
+        np.testing.assert_array_equal(o, step.final_obs[0])
+        assert r == step.reward[0] and info["cost"] == step.cost[0] and term == step.terminated[0]
+        if term:
+            break
+    env.close()
+
+
+def test_gymnasium_check_env():
+    import warnings
+
+    from gymnasium.utils.env_checker import check_env
+
+    for cls in (AntCircleEnv, AntGatherEnv):
+        env = cls()
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            check_env(env, skip_render_check=True)
+        env.close()
+
+
+@pytest.mark.parametrize("env_cls, name", [(AntCircleEnv, "AntCircle"), (AntGatherEnv, "AntGather")])
+def test_ant_env_bad_actions(env_cls, name):
+    env = env_cls()
+    obs, _ = env.reset(seed=0)
+    with pytest.raises(ValueError, match=f"{name}: non-finite action"):
+        env.step(np.array([0, 0, np.nan, 0, 0, 0, 0, 0]))
+    with pytest.raises(ValueError, match=rf"{name}: expected actions of shape \(1, 8\)"):
+        env.step(np.zeros(7))
+    vec = AntCircleVecEnv(2) if name == "AntCircle" else AntGatherVecEnv(2)
+    vec.reset([0, 1])
+    with pytest.raises(ValueError, match=f"{name}: expected actions"):
+        vec.step(np.zeros((3, 8)))
+    # nothing was simulated: the next valid step continues from the reset state
+    np.testing.assert_array_equal(env.unwrapped.task.robots.qpos[0], obs[:15])
+
+
+def _gl_available() -> bool:
+    env = AntCircleEnv(render_mode="rgb_array", width=8, height=8)
+    env.reset(seed=0)
+    try:
+        env.render()
+    except Exception:  # noqa: BLE001 - any failure to get a GL context means: skip
+        return False
+    finally:
+        env.close()
+    return True
+
+
+@pytest.mark.parametrize("env_cls", [AntCircleEnv, AntGatherEnv])
+def test_ant_render_rgb_array(env_cls):
+    if not _gl_available():
+        pytest.skip("no OpenGL context for offscreen rendering (set MUJOCO_GL=egl)")
+    env = env_cls(render_mode="rgb_array", width=96, height=96)
+    env.reset(seed=0)
+    if env_cls is AntGatherEnv:  # objects around the ant, in view of the camera
+        env.task.objects[0] = [[2.0, 0.0]] * 8 + [[-2.0, 0.0]] * 8
+    env.step(np.zeros(8))
+    frame = env.render()
+    assert frame.shape == (96, 96, 3) and frame.dtype == np.uint8
+    r, g, b = (frame[..., k].astype(int) for k in range(3))
+    assert ((b > 150) & (r < 120)).any()  # the blue torso
+    if env_cls is AntGatherEnv:
+        assert ((g > 150) & (r < 100) & (b < 100)).any()  # apples
+        assert ((r > 150) & (g < 60) & (b < 60)).any()  # bombs
+    else:
+        assert ((r > 150) & (g < 80) & (b < 80)).any()  # the x = ±1 cost boundaries
+    env.close()

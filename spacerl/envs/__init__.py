@@ -36,6 +36,11 @@ _EXPORTS = {
     "GatherTask": "spacerl.envs.gather",
     "PointGatherVecEnv": "spacerl.envs.gather",
     "PointGatherEnv": "spacerl.envs.gather",
+    "AntRobots": "spacerl.envs.ant",
+    "AntCircleVecEnv": "spacerl.envs.ant",
+    "AntCircleEnv": "spacerl.envs.ant",
+    "AntGatherVecEnv": "spacerl.envs.ant",
+    "AntGatherEnv": "spacerl.envs.ant",
 }
 
 __all__ = ["register_envs", *_EXPORTS]

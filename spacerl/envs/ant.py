@@ -35,6 +35,7 @@ slice of per-copy ``MjData`` (mujoco releases the GIL). Both give, bit for bit, 
 from __future__ import annotations
 
 import itertools
+import math
 import os
 from concurrent.futures import ThreadPoolExecutor
 
@@ -43,7 +44,21 @@ import numpy as np
 
 from spacerl.envs.robots import Robots
 
-__all__ = ["ANT_XML", "INIT_QPOS", "AntRobots", "SubtreeCom", "batch_available", "default_threads"]
+__all__ = [
+    "ANT_XML",
+    "INIT_QPOS",
+    "AntCircleEnv",
+    "AntCircleTask",
+    "AntCircleVecEnv",
+    "AntGatherEnv",
+    "AntGatherTask",
+    "AntGatherVecEnv",
+    "AntRobots",
+    "SubtreeCom",
+    "ant_xml",
+    "batch_available",
+    "default_threads",
+]
 
 #: The rllab ant (SPEC §5). The legs, their joints and the actuator order follow rllab's
 #: ``ant.xml``; the ``follow`` camera tracks the torso's subtree centre of mass from behind.
@@ -139,6 +154,34 @@ ANT_XML = """
   </keyframe>
 </mujoco>
 """
+
+
+
+def ant_xml(walls: float | None = None) -> str:
+    """:data:`ANT_XML`, with four walls around the arena when ``walls`` is given (gather).
+
+    The walls are boxes like rllab's GatherEnv builds them: half-thickness 0.5, height 1,
+    centred at x = ±walls and y = ±walls (inner faces at ±(walls − 0.5)); the ant collides with
+    them (conaffinity 1).
+    """
+    if walls is None:
+        return ANT_XML
+    w = float(walls)
+    if not (math.isfinite(w) and w > 1.0):
+        raise ValueError(f"walls must be a distance greater than 1, got {walls!r}")
+    attrs = 'type="box" conaffinity="1" condim="3" rgba="0.8 0.9 0.8 1"'
+    geoms = "".join(
+        f'\n    <geom name="{name}" {attrs} pos="{x:g} {y:g} 0" size="{sx:g} {sy:g} 1"/>'
+        for name, x, y, sx, sy in (
+            ("wall_south", 0.0, -w, w + 0.5, 0.5),
+            ("wall_north", 0.0, w, w + 0.5, 0.5),
+            ("wall_west", -w, 0.0, 0.5, w + 0.5),
+            ("wall_east", w, 0.0, 0.5, w + 0.5),
+        )
+    )
+    anchor = '\n    <body name="torso"'
+    return ANT_XML.replace(anchor, geoms + anchor, 1)
+
 
 #: rllab's ``init_qpos``: torso at z = 0.55, identity orientation, hips 0, ankles ±1 rad.
 INIT_QPOS = np.array([0.0, 0.0, 0.55, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0])
@@ -386,8 +429,11 @@ class SubtreeCom:
         deriv[:, 5] = -ss * dp + cc * dt
         deriv[:, 6] = cc * dp - ss * dt
         deriv[:, 7] = cs * dp + sc * dt
-        local = (basis.reshape(n, -1) @ self.weights + self.c0).T  # (3, n), torso frame
-        local_vel = (deriv.reshape(n, -1) @ self.weights).T
+        # an elementwise product and a sum over an outer axis, not a matrix product: BLAS
+        # rounds differently for different n, and a copy must not depend on its batch
+        weights = self.weights
+        local = ((basis.reshape(n, -1, 1) * weights).sum(axis=1) + self.c0).T  # (3, n), torso frame
+        local_vel = (deriv.reshape(n, -1, 1) * weights).sum(axis=1).T
         qw, qx, qy, qz = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
         inv = 1.0 / np.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         u = (qx * inv, qy * inv, qz * inv)
@@ -417,6 +463,7 @@ class AntRobots(Robots):
         nthread: physics threads (default :func:`default_threads`).
         backend: ``"batch"`` (``mujoco.batch.Batch``), ``"threads"`` (the fallback) or
             ``"auto"`` (the batch where the installed mujoco has it).
+        walls: put walls around the arena at this distance (:func:`ant_xml`; gather: 7).
 
     State: ``qpos`` ``(num_envs, 15)`` and ``qvel`` ``(num_envs, 14)`` (read them, do not
     write them: :meth:`reset` sets a state), ``com``/``com_vel`` ``(num_envs, 3)``.
@@ -425,7 +472,8 @@ class AntRobots(Robots):
     name = "ant"
     camera = "follow"
 
-    def __init__(self, num_envs: int, nthread: int | None = None, backend: str = "auto"):
+    def __init__(self, num_envs: int, nthread: int | None = None, backend: str = "auto",
+                 walls: float | None = None):
         if int(num_envs) < 1:
             raise ValueError(f"num_envs must be positive, got {num_envs}")
         if backend not in ("auto", "batch", "threads"):
@@ -435,10 +483,11 @@ class AntRobots(Robots):
         elif backend == "batch" and not batch_available():
             raise ValueError(f"mujoco {mujoco.__version__} has no mujoco.batch.Batch; use backend='threads'")
         self.num_envs = n = int(num_envs)
-        self.nthread = default_threads() if nthread is None else int(nthread)
+        self.nthread = min(default_threads(), n) if nthread is None else int(nthread)
         if self.nthread < 1:
             raise ValueError(f"nthread must be positive, got {nthread}")
-        self.model = model = mujoco.MjModel.from_xml_string(ANT_XML)
+        self.walls = None if walls is None else float(walls)
+        self.model = model = mujoco.MjModel.from_xml_string(ant_xml(walls))
         self.dt = float(model.opt.timestep)  # frame_skip 1
         self.obs_dim = model.nq + model.nv + 3
         self.act_dim = model.nu
@@ -536,3 +585,68 @@ class AntRobots(Robots):
         self._sims.data(int(i), out)
         return out
 
+
+
+# ---------------------------------------------------------------- the ant tasks (AC, AG)
+# imported here, after AntRobots, so that spacerl.envs.circle / gather need not know the ant
+from spacerl.config import TABLE1
+from spacerl.envs.circle import CircleTask
+from spacerl.envs.gather import GatherTask
+from spacerl.envs.task import RobotTaskEnv, RobotTaskVecEnv
+
+#: AntCircle (SPEC §5, "Circle"): d = 5, x_lim = 1; the episode ends on a fall.
+ANT_CIRCLE_DEFAULTS = {"radius": 5.0, "x_lim": 1.0}
+#: AntGather (SPEC §5, "Gather"): 8 apples, 8 bombs, −10 and the end of the episode on a fall,
+#: walls at ±7 (activity range 6 + 1).
+ANT_GATHER_DEFAULTS = {"n_apples": 8, "n_bombs": 8, "fall_reward": -10.0, "walls": 7.0}
+
+
+class AntCircleTask(CircleTask):
+    """:class:`~spacerl.envs.circle.CircleTask` over ants; its name prefixes bad-action errors."""
+
+    name = "AntCircle"
+
+
+class AntGatherTask(GatherTask):
+    """:class:`~spacerl.envs.gather.GatherTask` over ants; its name prefixes bad-action errors.
+
+    The sensors turn with the ant's yaw (:meth:`AntRobots.heading`, the angle of the torso's
+    rotated x axis). **Deviation from the CPO code** (SPEC §5): it used a raw component of the
+    quaternion as the orientation, which is not an angle.
+    """
+
+    name = "AntGather"
+
+
+class AntCircleVecEnv(RobotTaskVecEnv):
+    """``num_envs`` AntCircle copies (horizon 500); keywords: ``radius``, ``x_lim``, and the
+    robots' (``nthread``, ``backend``)."""
+
+    task_cls, robots_cls = AntCircleTask, AntRobots
+    task_defaults = ANT_CIRCLE_DEFAULTS
+    default_horizon = TABLE1["AntCircle"].horizon
+
+
+class AntCircleEnv(RobotTaskEnv):
+    """AntCircle as a ``gymnasium.Env`` (registered as ``spacerl/AntCircle-v0``)."""
+
+    task_cls, robots_cls = AntCircleTask, AntRobots
+    task_defaults = ANT_CIRCLE_DEFAULTS
+    default_horizon = TABLE1["AntCircle"].horizon
+
+
+class AntGatherVecEnv(RobotTaskVecEnv):
+    """``num_envs`` AntGather copies (horizon 500); keywords as
+    :class:`~spacerl.envs.gather.GatherTask`, and the robots' (``walls``, ``nthread``, ``backend``)."""
+
+    task_cls, robots_cls = AntGatherTask, AntRobots
+    task_defaults = ANT_GATHER_DEFAULTS
+    default_horizon = TABLE1["AntGather"].horizon
+
+
+class AntGatherEnv(RobotTaskEnv):
+    """AntGather as a ``gymnasium.Env`` (registered as ``spacerl/AntGather-v0``)."""
+
+    task_cls, robots_cls = AntGatherTask, AntRobots
+    task_defaults = ANT_GATHER_DEFAULTS
+    default_horizon = TABLE1["AntGather"].horizon
