@@ -13,8 +13,8 @@ import json
 from dataclasses import dataclass, field
 
 from spacerl.config import TABLE1
-from spacerl.tasks import TASKS
 from spacerl.errors import SpaceRLError
+from spacerl.tasks import TASKS
 
 EXPERIMENTS = ("fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "table2")
 
