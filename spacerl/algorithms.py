@@ -86,6 +86,7 @@ class Algorithm:
     cost_checked: bool = False  # CPO: the line search keeps the cost surrogate within max(−d, 0)
     has_h_d: bool = False  # uses (and logs) the divergence threshold h_D
     has_lambda: bool = False  # f-/d- variants: logs λ
+    needs_baseline_return: bool = False  # pre-training: J_R(π_B) is measured once before the first update
 
     def init_state(self, state: dict) -> None:
         """Add what the algorithm carries between updates to a fresh run's state."""
@@ -181,7 +182,7 @@ class Penalised(Algorithm):
 class Pretrain(Algorithm):
     """Pre-training: trust-region steps that minimise J_D until J_R(π) ≈ J_R(π_B), then PCPO."""
 
-    name, needs_baseline = "pretrain", True
+    name, needs_baseline, needs_baseline_return = "pretrain", True, True
     pcpo = Pcpo()
 
     def init_state(self, state):

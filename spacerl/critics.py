@@ -16,7 +16,7 @@ import torch
 from torch import nn
 
 from spacerl.chunks import as_float_tensor, chunk_slices, default_chunk
-from spacerl.policies import ACTIVATIONS
+from spacerl.policies import ACTIVATIONS, flat_obs
 
 
 class StackedMLPCritic(nn.Module):
@@ -43,6 +43,7 @@ class StackedMLPCritic(nn.Module):
         self.register_buffer("target_std", torch.ones(n_heads))
 
     def _normalised(self, obs: torch.Tensor) -> torch.Tensor:
+        obs = flat_obs(obs)
         h = obs.unsqueeze(0).expand(len(self.weights[0]), *obs.shape)
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
             h = torch.baddbmm(b, h, w)
@@ -91,7 +92,7 @@ class LinearCritic(nn.Module):
 
     @staticmethod
     def features(obs: torch.Tensor) -> torch.Tensor:
-        o = obs.clamp(-10, 10)
+        o = flat_obs(obs).clamp(-10, 10)
         return torch.cat([o, o * o, torch.ones_like(o[:, :1])], dim=1)
 
     def forward(self, obs):

@@ -34,8 +34,16 @@ def mlp(sizes: Sequence[int], activation: str = "tanh", out_gain: float = 1.0) -
     return nn.Sequential(*layers)
 
 
+def flat_obs(obs: torch.Tensor) -> torch.Tensor:
+    """A batch of observations as (batch, features): images and other arrays are flattened."""
+    return obs if obs.dim() <= 2 else obs.flatten(1)
+
+
 class Policy(nn.Module):
-    """A stochastic policy: observations (batch, obs_dim) → a batch of action distributions."""
+    """A stochastic policy: observations (batch, ...) → a batch of action distributions.
+
+    The MLP policies flatten each observation (an image becomes a vector of obs_dim values).
+    """
 
     spec: dict
 
@@ -66,7 +74,7 @@ class GaussianMLPPolicy(Policy):
         self.log_std = nn.Parameter(torch.full((act_dim,), float(init_log_std)))
 
     def distribution(self, obs):
-        return DiagGaussian(self.mean_net(obs), self.log_std)
+        return DiagGaussian(self.mean_net(flat_obs(obs)), self.log_std)
 
 
 class CategoricalMLPPolicy(Policy):
@@ -81,7 +89,7 @@ class CategoricalMLPPolicy(Policy):
         self.logits_net = mlp([obs_dim, *hidden, n_actions], activation, out_gain=0.01)
 
     def distribution(self, obs):
-        return Categorical(self.logits_net(obs))
+        return Categorical(self.logits_net(flat_obs(obs)))
 
 
 POLICY_KINDS = {"gaussian_mlp": GaussianMLPPolicy, "categorical_mlp": CategoricalMLPPolicy}

@@ -98,8 +98,6 @@ class Trainer:
         self.sampler = Sampler(self.env, n_steps)
 
         obs_space, act_space = self.env.observation_space, self.env.action_space
-        if len(obs_space.shape) != 1:
-            raise SpaceRLError(f"observations of shape {obs_space.shape} need a CNN policy, not available yet")
         self.baselines = baselines
         baselines.check_spaces(obs_space, act_space)
         self.chunk = cfg.chunk_size or default_chunk(tuple(obs_space.shape))
@@ -140,7 +138,7 @@ class Trainer:
         from tqdm import tqdm
 
         rows = []
-        if self.algorithm.name == "pretrain" and self.state.get("baseline_return") is None:
+        if self.algorithm.needs_baseline_return and self.state.get("baseline_return") is None:
             self.state["baseline_return"] = self._baseline_return()
         bar = tqdm(total=total_updates, initial=self.state["update"], disable=not progress, unit="update",
                    dynamic_ncols=True)
