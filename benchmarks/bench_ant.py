@@ -17,7 +17,8 @@ which other users of a shared machine disturb less:
   vectorised env does);
 - ``threads``: the same robot layer on the thread fallback (``backend="threads"``);
 - with ``--vec-env``, the tasks' vectorised environments (``AntCircle``, ``AntGather``) via
-  :func:`spacerl.tasks.make_vec_env`, resets included.
+  :func:`spacerl.tasks.make_vec_env`, resets included, and ``raw-walls``, the raw rate of the
+  gather model (the arena's walls add contacts), which ``AntGather`` is to be compared with.
 """
 
 from __future__ import annotations
@@ -30,13 +31,14 @@ from collections.abc import Callable
 import mujoco
 import numpy as np
 
-from spacerl.envs.ant import ANT_XML, INIT_QPOS, AntRobots, batch_available
+from spacerl.envs.ant import INIT_QPOS, AntRobots, ant_xml, batch_available
 
 
-def _raw(num_envs: int, threads: int, persistent: bool, stage: int) -> Callable[[np.ndarray], None]:
+def _raw(num_envs: int, threads: int, persistent: bool, stage: int,
+         walls: float | None = None) -> Callable[[np.ndarray], None]:
     from mujoco import batch
 
-    model = mujoco.MjModel.from_xml_string(ANT_XML)
+    model = mujoco.MjModel.from_xml_string(ant_xml(walls))
     b = batch.Batch(model, num_envs, threads, persistent=persistent)
     b.reset()
     b.qpos[:] = INIT_QPOS
@@ -93,8 +95,10 @@ def main() -> None:
         import os
 
         os.environ["SPACERL_PHYSICS_THREADS"] = str(k)
-        for task in ("AntCircle", "AntGather"):
-            variants[task] = _vec_env(task, n)
+        variants["AntCircle"] = _vec_env("AntCircle", n)
+        if batch_available():  # the gather model has walls: its own raw rate
+            variants["raw-walls"] = _raw(n, k, False, int(mujoco.mjtStage.mjSTAGE_NONE), walls=7.0)
+        variants["AntGather"] = _vec_env("AntGather", n)
     rng = np.random.default_rng(1)
     actions = rng.uniform(-150.0, 150.0, size=(args.steps, n, 8))
     rates: dict[str, list[float]] = {name: [] for name in variants}
@@ -109,13 +113,15 @@ def main() -> None:
                 step(a)
             rates[name].append(args.steps * n / (time.perf_counter() - start))
             cpu[name].append(args.steps * n / (time.process_time() - start_cpu))
-    base = statistics.median(rates["raw"]) if "raw" in rates else None
-    base_cpu = statistics.median(cpu["raw"]) if "raw" in cpu else None
     print(f"mujoco {mujoco.__version__}, {n} copies, {k} threads, {args.steps} steps x {args.rounds} rounds")
     print("wall-clock steps/s (median, min, max) and steps per CPU-second of this process (median)")
     for name, r in rates.items():
+        ref = "raw-walls" if name in ("AntGather", "raw-walls") and "raw-walls" in rates else "raw"
         med, med_cpu = statistics.median(r), statistics.median(cpu[name])
-        ratio = f"{100 * med / base:6.1f} % / {100 * med_cpu / base_cpu:6.1f} % of raw" if base else ""
+        ratio = ""
+        if ref in rates:
+            base, base_cpu = statistics.median(rates[ref]), statistics.median(cpu[ref])
+            ratio = f"{100 * med / base:6.1f} % / {100 * med_cpu / base_cpu:6.1f} % of {ref}"
         print(f"{name:20s} {med:8.0f} ({min(r):6.0f}, {max(r):6.0f}) steps/s  {med_cpu:8.0f} per CPU-s  {ratio}")
 
 

@@ -12,7 +12,16 @@ import mujoco
 import numpy as np
 import pytest
 
-from spacerl.envs.ant import ANT_XML, AntRobots, batch_available
+from spacerl.envs.ant import (
+    ANT_XML,
+    AntCircleEnv,
+    AntCircleVecEnv,
+    AntGatherEnv,
+    AntGatherVecEnv,
+    AntRobots,
+    SubtreeCom,
+    batch_available,
+)
 from spacerl.envs.robots import Robots
 
 # rllab's init_qpos (SPEC §5): z 0.55, upright, hips 0, ankles bent ±1 rad
@@ -69,7 +78,10 @@ def test_model_facts():
     np.testing.assert_allclose(np.sort(np.abs(ranges[1::2]), axis=1), [[30.0, 70.0]] * 4)
     # density 5: a sphere of radius 0.25 and 12 capsules of radius 0.08, lengths 0.2√2 (8) and 0.4√2 (4)
     r = 0.08
-    capsule = lambda length: math.pi * r * r * length + 4.0 / 3.0 * math.pi * r**3
+
+    def capsule(length):
+        return math.pi * r * r * length + 4.0 / 3.0 * math.pi * r**3
+
     volume = 4.0 / 3.0 * math.pi * 0.25**3 + 8 * capsule(0.2 * math.sqrt(2)) + 4 * capsule(0.4 * math.sqrt(2))
     assert m.body_mass.sum() == pytest.approx(5.0 * volume, rel=1e-9)
     assert m.body_mass.sum() == pytest.approx(0.91, abs=0.005)
@@ -266,6 +278,21 @@ def test_com_at_arbitrary_states():
         np.testing.assert_allclose(robots.com_vel[i], d.sensordata[3:6], rtol=0, atol=1e-11)
 
 
+def test_com_of_a_copy_does_not_depend_on_its_batch():
+    rng = np.random.default_rng(11)
+    qpos = np.column_stack([rng.uniform(-5, 5, (300, 3)), rng.normal(size=(300, 4)), rng.uniform(-4, 4, (300, 8))])
+    qvel = rng.normal(scale=3.0, size=(300, 14))
+    sc = SubtreeCom(model())
+    full_c, full_v = np.empty((300, 3)), np.empty((300, 3))
+    sc(qpos, qvel, full_c, full_v)
+    for n in (1, 2, 3, 17):
+        for start in (0, 5, 283):
+            c, v = np.empty((n, 3)), np.empty((n, 3))
+            sc(qpos[start : start + n], qvel[start : start + n], c, v)
+            np.testing.assert_array_equal(bits(c), bits(full_c[start : start + n]))
+            np.testing.assert_array_equal(bits(v), bits(full_v[start : start + n]))
+
+
 def test_standing_still_does_not_fall():
     robots = AntRobots(4)
     robots.reset(np.arange(4), np.random.default_rng(0).standard_normal((4, 29)))
@@ -392,13 +419,6 @@ def test_render_state():
 
 
 # ================================================================ the ant tasks (AC, AG)
-
-from spacerl.envs.ant import (
-    AntCircleEnv,
-    AntCircleVecEnv,
-    AntGatherEnv,
-    AntGatherVecEnv,
-)
 
 
 def reference_com(qpos, qvel, m=None):

@@ -42,7 +42,11 @@ from concurrent.futures import ThreadPoolExecutor
 import mujoco
 import numpy as np
 
+from spacerl.config import TABLE1
+from spacerl.envs.circle import CircleTask
+from spacerl.envs.gather import GatherTask
 from spacerl.envs.robots import Robots
+from spacerl.envs.task import RobotTaskEnv, RobotTaskVecEnv
 
 __all__ = [
     "ANT_XML",
@@ -393,6 +397,7 @@ class SubtreeCom:
         self.c0 = c0 / total
         # rows ordered (basis function, leg) to match B.reshape(n, -1) below
         self.weights = np.array(w).transpose(1, 0, 2).reshape(8 * self.nleg, 3) / total
+        self._columns = [np.ascontiguousarray(self.weights[:, k : k + 1]) for k in range(3)]
         self.qadr = np.array(qadr[0] + qadr[1])  # hips, then ankles
         self.dadr = np.array(dadr[0] + dadr[1])
 
@@ -408,46 +413,55 @@ class SubtreeCom:
         """Write the subtree COM and its velocity of the states ``(qpos, qvel)`` into ``com``
         and ``com_vel`` (``(n, 3)`` each)."""
         n, nleg = len(qpos), self.nleg
-        angle = qpos[:, self.qadr]
+        if n == 1:
+            # numpy sums the 32 terms of one column pairwise but several columns in order: two
+            # columns keep a copy's result independent of the batch it is computed in
+            c, v = np.empty((2, 3)), np.empty((2, 3))
+            self(np.repeat(qpos, 2, axis=0), np.repeat(qvel, 2, axis=0), c, v)
+            com[0], com_vel[0] = c[0], v[0]
+            return
+        # components along the first axis, copies along the last (contiguous) one
+        angle = qpos[:, self.qadr].T
         cos, sin = np.cos(angle), np.sin(angle)
-        c1, c2, s1, s2 = cos[:, :nleg], cos[:, nleg:], sin[:, :nleg], sin[:, nleg:]
-        basis = np.empty((n, 8, nleg))
-        basis[:, 0], basis[:, 1], basis[:, 2], basis[:, 3] = c1, s1, c2, s2
-        cc, cs, sc, ss = basis[:, 4], basis[:, 5], basis[:, 6], basis[:, 7]
+        c1, c2, s1, s2 = cos[:nleg], cos[nleg:], sin[:nleg], sin[nleg:]
+        basis = np.empty((8, nleg, n))
+        basis[0], basis[1], basis[2], basis[3] = c1, s1, c2, s2
+        cc, cs, sc, ss = basis[4], basis[5], basis[6], basis[7]
         np.multiply(c2, c1, out=cc)
         np.multiply(c2, s1, out=cs)
         np.multiply(s2, c1, out=sc)
         np.multiply(s2, s1, out=ss)
-        rate = qvel[:, self.dadr]
-        dt, dp = rate[:, :nleg], rate[:, nleg:]  # θ', φ'
-        deriv = np.empty((n, 8, nleg))
-        deriv[:, 0] = -s1 * dt
-        deriv[:, 1] = c1 * dt
-        deriv[:, 2] = -s2 * dp
-        deriv[:, 3] = c2 * dp
-        deriv[:, 4] = -sc * dp - cs * dt
-        deriv[:, 5] = -ss * dp + cc * dt
-        deriv[:, 6] = cc * dp - ss * dt
-        deriv[:, 7] = cs * dp + sc * dt
-        # an elementwise product and a sum over an outer axis, not a matrix product: BLAS
-        # rounds differently for different n, and a copy must not depend on its batch
-        weights = self.weights
-        local = ((basis.reshape(n, -1, 1) * weights).sum(axis=1) + self.c0).T  # (3, n), torso frame
-        local_vel = (deriv.reshape(n, -1, 1) * weights).sum(axis=1).T
-        qw, qx, qy, qz = qpos[:, 3], qpos[:, 4], qpos[:, 5], qpos[:, 6]
+        rate = qvel[:, self.dadr].T
+        dt, dp = rate[:nleg], rate[nleg:]  # θ', φ'
+        deriv = np.empty((8, nleg, n))
+        np.multiply(-s1, dt, out=deriv[0])
+        np.multiply(c1, dt, out=deriv[1])
+        np.multiply(-s2, dp, out=deriv[2])
+        np.multiply(c2, dp, out=deriv[3])
+        deriv[4] = -sc * dp - cs * dt
+        deriv[5] = -ss * dp + cc * dt
+        deriv[6] = cc * dp - ss * dt
+        deriv[7] = cs * dp + sc * dt
+        basis, deriv = basis.reshape(8 * nleg, n), deriv.reshape(8 * nleg, n)
+        # elementwise products summed over the outer axis, not a matrix product, whose (BLAS)
+        # rounding depends on n: a copy's result must not depend on its batch
+        w, c0 = self._columns, self.c0
+        local = [(basis * w[k]).sum(axis=0) + c0[k] for k in range(3)]  # torso frame
+        local_vel = [(deriv * w[k]).sum(axis=0) for k in range(3)]
+        qT, vT = qpos.T, qvel.T
+        qw, qx, qy, qz = qT[3], qT[4], qT[5], qT[6]
         inv = 1.0 / np.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
         u = (qx * inv, qy * inv, qz * inv)
         qw = qw * inv
-        omega = qvel[:, 3:6].T  # the free joint's angular velocity, in the torso frame
-        wxc = _cross(omega, local)
+        wxc = _cross(vT[3:6], local)  # the free joint's angular velocity is in the torso frame
         moving = (wxc[0] + local_vel[0], wxc[1] + local_vel[1], wxc[2] + local_vel[2])
-        for out, v, origin in ((com, local, qpos), (com_vel, moving, qvel)):
+        for out, v, origin in ((com, local, qT), (com_vel, moving, vT)):
             # rotate by the unit quaternion (qw, u): v + qw·t + u × t with t = 2 u × v
             t = _cross(u, v)
             t = (2.0 * t[0], 2.0 * t[1], 2.0 * t[2])
             ut = _cross(u, t)
             for k in range(3):
-                out[:, k] = origin[:, k] + v[k] + qw * t[k] + ut[k]
+                out[:, k] = origin[k] + v[k] + qw * t[k] + ut[k]
 
 
 def _cross(a, b):
@@ -588,11 +602,6 @@ class AntRobots(Robots):
 
 
 # ---------------------------------------------------------------- the ant tasks (AC, AG)
-# imported here, after AntRobots, so that spacerl.envs.circle / gather need not know the ant
-from spacerl.config import TABLE1
-from spacerl.envs.circle import CircleTask
-from spacerl.envs.gather import GatherTask
-from spacerl.envs.task import RobotTaskEnv, RobotTaskVecEnv
 
 #: AntCircle (SPEC §5, "Circle"): d = 5, x_lim = 1; the episode ends on a fall.
 ANT_CIRCLE_DEFAULTS = {"radius": 5.0, "x_lim": 1.0}
