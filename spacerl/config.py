@@ -128,6 +128,8 @@ class TrainConfig:
     # sampling and compute
     num_envs: int | None = _help("environment copies stepped together (default: chosen from the batch size and "
                                  "horizon)")
+    env_workers: int | None = _help("worker processes that step a Gymnasium environment's copies (default: "
+                                    "none, stepped in this process; native batched tasks take none)")
     torch_threads: int | None = _help("torch threads (default: torch's, all cores)")
     device: str = _help("torch device of the networks: cpu, cuda, cuda:N", "cpu")
     chunk_size: int | None = _help("samples per pass over the batch in the update (default: from the observation "
@@ -178,7 +180,7 @@ class TrainConfig:
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**63:
             bad("seed", "must be an integer from 0 to 2**63 - 1")
         positive_ints = ("updates", "batch_size", "cg_iters", "critic_epochs", "critic_minibatch", "torch_threads",
-                         "checkpoint_every", "num_envs", "max_backtracks", "chunk_size")
+                         "checkpoint_every", "num_envs", "max_backtracks", "chunk_size", "env_workers")
         for name in positive_ints:
             v = getattr(self, name)
             if v is not None and (not isinstance(v, int) or isinstance(v, bool) or v < 1):

@@ -12,6 +12,7 @@ Adding a task means one :data:`TASKS` entry (and its environment under :mod:`spa
 
 from __future__ import annotations
 
+import functools
 import importlib
 from dataclasses import dataclass, field
 from typing import Any, Callable
@@ -65,15 +66,28 @@ class TaskSpec:
             env.close()
         return horizon
 
-    def make_vec(self, num_envs: int, **kwargs: Any) -> VecEnv:
-        """``num_envs`` copies as a :class:`VecEnv` (keywords go to each environment)."""
+    def make_vec(self, num_envs: int, workers: int | None = None, **kwargs: Any) -> VecEnv:
+        """``num_envs`` copies as a :class:`VecEnv` (keywords go to each environment).
+
+        ``workers``: step the copies in that many processes
+        (:class:`~spacerl.envs.subproc.SubprocVecEnv`); ``None`` or 0 steps them here, in turn.
+        A native batched environment steps all copies in one call and takes no workers.
+        """
         if self.vec_env is not None:
+            if workers:
+                raise SpaceRLError(f"task {self.name} steps all its copies in one call (a native batched "
+                                   "environment); env_workers applies to Gymnasium environments")
             return _load(self.vec_env)(num_envs, horizon=self.horizon, **kwargs)
         if self.factory is not None:
-            fn = self.factory if not kwargs else (lambda: self.factory(**kwargs))
-            return SerialVecEnv([fn] * num_envs)
+            fn = functools.partial(self.factory, **kwargs) if kwargs else self.factory
+        else:
+            fn = functools.partial(gym.make, self.env_id, **kwargs)
         try:
-            return SerialVecEnv([lambda: gym.make(self.env_id, **kwargs)] * num_envs)
+            if workers:
+                from spacerl.envs.subproc import SubprocVecEnv
+
+                return SubprocVecEnv(fn, num_envs, workers=workers)
+            return SerialVecEnv([fn] * num_envs)
         except gym.error.Error as exc:
             raise SpaceRLError(f"cannot make environment {self.env_id!r}: {exc}") from None
 

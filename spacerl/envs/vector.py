@@ -139,6 +139,17 @@ class SerialVecEnv(VecEnv):
         self._episode = [0] * self.num_envs
         return np.stack([self._reset_copy(i) for i in range(self.num_envs)])
 
+    def replay(self, seeds: Sequence[int], episodes: Sequence[int], actions: Sequence[Sequence[np.ndarray]]) -> None:
+        """Bring every copy to where it was: copy ``i`` starts episode ``episodes[i]`` of
+        ``seeds[i]`` again and takes ``actions[i]`` (what a restarted worker does)."""
+        self._seeds = [int(s) for s in seeds]
+        self._episode = [int(e) for e in episodes]
+        for i, env in enumerate(self.envs):
+            self._reset_copy(i)
+            for a in actions[i]:
+                a = np.clip(a, self._low, self._high) if self._low is not None else a
+                env.step(a)
+
     def step(self, actions: np.ndarray) -> VecStep:
         if self._seeds is None:
             raise RuntimeError("call reset(seeds) before step()")

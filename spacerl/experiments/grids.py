@@ -103,7 +103,8 @@ class RunSpec:
                       seed=self.seed)
         defining = TrainConfig(**common, **self.settings).resolved().to_dict()
         defaults = TrainConfig(**common).resolved().to_dict()
-        for compute_only in ("updates", "torch_threads", "checkpoint_every", "device", "chunk_size"):
+        for compute_only in ("updates", "torch_threads", "checkpoint_every", "device", "chunk_size",
+                             "env_workers"):
             defining.pop(compute_only)
         digest = hashlib.sha1(json.dumps(defining, sort_keys=True).encode()).hexdigest()[:8]
         parts = [self.task, self.algo]

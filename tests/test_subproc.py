@@ -1,0 +1,113 @@
+"""The process-parallel VecEnv: the serial contract, 1 worker = N workers, and a worker killed
+in the middle of a batch costs nothing."""
+
+from __future__ import annotations
+
+import functools
+import os
+import signal
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import spacerl
+from spacerl.envs.subproc import SubprocVecEnv
+from spacerl.envs.vector import SerialVecEnv
+from spacerl.errors import SpaceRLError
+
+
+class Walk(gym.Env):
+    """A noisy 2-d walk with random episode lengths (all from the seed): reward −|x|, cost 1[x₀ > 1]."""
+
+    def __init__(self):
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, (2,), np.float64)
+        self.action_space = gym.spaces.Box(-1.0, 1.0, (2,), np.float32)
+
+    def reset(self, *, seed=None, options=None):
+        super().reset(seed=seed)
+        self.x = self.np_random.normal(size=2)
+        self.left = int(self.np_random.integers(3, 9))
+        return self.x.copy(), {}
+
+    def step(self, action):
+        self.x = self.x + 0.3 * np.asarray(action, dtype=np.float64) + 0.1 * self.np_random.normal(size=2)
+        self.left -= 1
+        return self.x.copy(), -float(np.abs(self.x).sum()), self.left == 0, False, {"cost": float(self.x[0] > 1)}
+
+
+class NoCost(Walk):
+    def step(self, action):
+        obs, r, te, tr, _ = super().step(action)
+        return obs, r, te, tr, {}
+
+
+class Buggy(Walk):
+    def step(self, action):
+        return 1 / 0
+
+
+def run(vec, steps=30, kill_at=None):
+    rng = np.random.default_rng(0)
+    out = [vec.reset(list(range(100, 100 + vec.num_envs)))]
+    for t in range(steps):
+        if kill_at is not None and t == kill_at:
+            os.kill(vec.worker_pids()[1], signal.SIGKILL)
+        s = vec.step(rng.uniform(-1, 1, (vec.num_envs, 2)))
+        out += [s.obs, s.reward, s.cost, s.terminated, s.final_obs]
+    vec.close()
+    return out
+
+
+def assert_same(a, b):
+    assert len(a) == len(b)
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x, y)
+
+
+def test_same_trajectories_as_serial_with_one_or_three_workers():
+    serial = run(SerialVecEnv([Walk] * 7))
+    assert_same(serial, run(SubprocVecEnv(Walk, 7, workers=1)))
+    assert_same(serial, run(SubprocVecEnv(Walk, 7, workers=3)))
+
+
+def test_a_worker_killed_mid_batch_is_restarted_and_loses_nothing(capfd):
+    uninterrupted = run(SubprocVecEnv(Walk, 6, workers=3))
+    vec = SubprocVecEnv(Walk, 6, workers=3)
+    interrupted = run(vec, kill_at=13)
+    assert vec.restarts == 1
+    assert_same(uninterrupted, interrupted)
+    err = capfd.readouterr().err
+    assert err.count("warning: environment worker 1") == 1 and "replayed" in err
+
+
+def test_spawned_workers_with_a_picklable_factory():
+    vec = SubprocVecEnv(functools.partial(Walk), 4, workers=2, start_method="spawn")
+    assert_same(run(SerialVecEnv([Walk] * 4), steps=10), run(vec, steps=10))
+
+
+def test_an_environment_error_is_raised_with_the_worker_traceback():
+    vec = SubprocVecEnv(NoCost, 2, workers=2)
+    vec.reset([0, 1])
+    with pytest.raises(SpaceRLError, match="does not report a cost"):
+        vec.step(np.zeros((2, 2)))
+    vec.close()
+    vec = SubprocVecEnv(Buggy, 2, workers=2)
+    vec.reset([0, 1])
+    with pytest.raises(SpaceRLError, match=r"(?s)ZeroDivisionError.*worker traceback.*1 / 0"):
+        vec.step(np.zeros((2, 2)))
+    assert vec.restarts == 0  # a bug is not retried
+    vec.close()
+
+
+def test_training_with_env_workers_gives_the_same_rows(tmp_path):
+    env_id = "spacerl_test/Walk-v0"
+    if env_id not in gym.registry:
+        gym.register(id=env_id, entry_point=Walk, max_episode_steps=8, disable_env_checker=True)
+
+    def rows(workers):
+        _, run_dir = spacerl.train(env_id, algo="trpo", run_dir=tmp_path / f"w{workers}", updates=2, batch_size=400,
+                                   env_workers=workers, h_c=1.0, progress=False)
+        return [line.rsplit(",", 3)[0] for line in (run_dir / "progress.csv").read_text().splitlines()]
+
+    assert rows(1) == rows(2)
