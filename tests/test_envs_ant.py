@@ -597,7 +597,12 @@ def test_ant_gather_walls():
     m = gather.task.robots.model
     walls = [m.geom(f"wall_{s}") for s in ("south", "north", "west", "east")]
     np.testing.assert_allclose([w.pos for w in walls], [[0, -7, 0], [0, 7, 0], [-7, 0, 0], [7, 0, 0]])
-    assert all(w.conaffinity[0] == 1 for w in walls)
+    assert all(w.conaffinity[0] == 1 and w.type[0] == mujoco.mjtGeom.mjGEOM_PLANE for w in walls)
+    normals = np.array([m.geom(f"wall_{s}").id for s in ("south", "north", "west", "east")])
+    inward = [[0, 1], [0, -1], [1, 0], [-1, 0]]
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    np.testing.assert_allclose(d.geom_xmat[normals].reshape(4, 3, 3)[:, :2, 2], inward, atol=1e-12)
     assert circle.task.robots.model.ngeom == m.ngeom - 4
     # an ant thrown at the east wall stops there; on the open circle floor it does not
     for env in (circle, gather):
@@ -609,7 +614,11 @@ def test_ant_gather_walls():
         env.task.robots.set_state(np.array([0]), qpos[None], qvel[None])
         for _ in range(25):
             env.step(np.zeros((1, 8)))
-    assert gather.task.robots.qpos[0, 0] < 6.5 - 0.2 < 7.0 < circle.task.robots.qpos[0, 0]
+    assert gather.task.robots.qpos[0, 0] < 7.0 - 0.25 < 7.5 < circle.task.robots.qpos[0, 0]
+    geoms_x = gather.task.robots.state_data(0)
+    mujoco.mj_forward(m, geoms_x)
+    robot = m.geom_bodyid != 0
+    assert (geoms_x.geom_xpos[robot, 0] < 7.0).all()  # nothing went through the wall
 
 
 @pytest.mark.parametrize("vec_cls", [AntCircleVecEnv, AntGatherVecEnv])
