@@ -52,7 +52,7 @@ TABLE1: dict[str, TaskPreset] = {
     "Bottleneck": TaskPreset("Bottleneck", 0.999, 1e-4, 0.97, 1.0, 0.90,
                              25_000, 500, 0.0, 10.0, 300, (50, 25), "linear", "l2"),
     "CarRacing": TaskPreset("CarRacing", 0.990, 5e-4, 0.95, 1.0, 0.95,
-                            10_000, 1000, 5.0, 5.0, 600, (), "mlp", "kl"),
+                            10_000, 1000, 5.0, 5.0, 600, (32, 16), "mlp", "kl"),
 }
 
 #: Defaults for an environment that is not one of Table 1's tasks (the point tasks' values).
@@ -119,8 +119,11 @@ class TrainConfig:
     pretrain_tolerance: float = _help("pretrain switches to PCPO when J_R >= J_R(baseline) - tol*max(|J_R(baseline)|, "
                                       "1)", 0.05)
     # networks
-    policy_hidden: list[int] | None = _help("hidden layer sizes of the policy and critics (Table 1)")
-    critic: str | None = _help("mlp or linear critics (Table 1)")
+    policy_hidden: list[int] | None = _help("hidden layer sizes of the policy and critics (Table 1; for the CNN "
+                                            "its dense layers)")
+    critic: str | None = _help("mlp (neural-network critics, CNNs for images) or linear critics (Table 1)")
+    network: str = _help("policy network: auto (Table 1's CNN for image observations, else an MLP), mlp or cnn",
+                         "auto")
     critic_lr: float = _help("Adam learning rate of the critics", 1e-3)
     critic_epochs: int = _help("epochs of critic fitting per update", 5)
     critic_minibatch: int = _help("minibatch size of critic fitting", 2048)
@@ -177,6 +180,8 @@ class TrainConfig:
             bad("divergence_gradient", "choose both or score")
         if self.critic not in (None, "mlp", "linear"):
             bad("critic", "choose mlp or linear")
+        if self.network not in ("auto", "mlp", "cnn"):
+            bad("network", "choose auto, mlp or cnn")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**63:
             bad("seed", "must be an integer from 0 to 2**63 - 1")
         positive_ints = ("updates", "batch_size", "cg_iters", "critic_epochs", "critic_minibatch", "torch_threads",

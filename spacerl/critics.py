@@ -16,18 +16,27 @@ import torch
 from torch import nn
 
 from spacerl.chunks import as_float_tensor, chunk_slices, default_chunk
-from spacerl.policies import ACTIVATIONS, flat_obs
+from spacerl.policies import ACTIVATIONS, CNN_CHANNELS, CNN_KERNELS, CNN_STRIDES, ConvTrunk, flat_obs, is_image_space
 
 
 class StackedMLPCritic(nn.Module):
-    """``n_heads`` independent MLPs obs → scalar, evaluated in one batched pass."""
+    """``n_heads`` independent MLPs obs → scalar, evaluated in one batched pass.
 
-    def __init__(self, obs_dim: int, hidden=(64, 32), activation="tanh", n_heads=3):
+    With ``obs_shape`` an image, each head starts with its own copy of Table 1's convolutions
+    (one grouped convolution computes all heads), so the critics are CNNs of the policy's shape.
+    """
+
+    def __init__(self, obs_dim: int, hidden=(64, 32), activation="tanh", n_heads=3, obs_shape=None):
         super().__init__()
         if activation not in ACTIVATIONS:
             raise ValueError(f"unknown activation {activation!r}")
         self.spec = dict(kind="mlp", obs_dim=int(obs_dim), hidden=[int(h) for h in hidden], activation=activation,
                          n_heads=int(n_heads))
+        self.trunk = None
+        if obs_shape is not None and is_image_space(obs_shape):
+            self.trunk = ConvTrunk(obs_shape, CNN_CHANNELS, CNN_KERNELS, CNN_STRIDES, activation, groups=n_heads)
+            self.spec.update(kind="cnn", obs_shape=[int(x) for x in obs_shape])
+            obs_dim = self.trunk.n_features
         sizes = [obs_dim, *hidden, 1]
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
@@ -43,8 +52,12 @@ class StackedMLPCritic(nn.Module):
         self.register_buffer("target_std", torch.ones(n_heads))
 
     def _normalised(self, obs: torch.Tensor) -> torch.Tensor:
-        obs = flat_obs(obs)
-        h = obs.unsqueeze(0).expand(len(self.weights[0]), *obs.shape)
+        n_heads = len(self.weights[0])
+        if self.trunk is not None:  # (batch, heads · features) → (heads, batch, features)
+            h = self.trunk(obs).reshape(obs.shape[0], n_heads, -1).transpose(0, 1)
+        else:
+            obs = flat_obs(obs)
+            h = obs.unsqueeze(0).expand(n_heads, *obs.shape)
         for i, (w, b) in enumerate(zip(self.weights, self.biases)):
             h = torch.baddbmm(b, h, w)
             if i < len(self.weights) - 1:
@@ -121,9 +134,10 @@ class LinearCritic(nn.Module):
         return sq / targets.numel()
 
 
-def build_critic(kind: str, obs_dim: int, hidden=(64, 32), activation="tanh", n_heads=3) -> nn.Module:
+def build_critic(kind: str, obs_dim: int, hidden=(64, 32), activation="tanh", n_heads=3, obs_shape=None) -> nn.Module:
+    """``n_heads`` critics: ``mlp`` (neural networks; CNNs for image observations) or ``linear``."""
     if kind == "mlp":
-        return StackedMLPCritic(obs_dim, hidden, activation, n_heads)
+        return StackedMLPCritic(obs_dim, hidden, activation, n_heads, obs_shape=obs_shape)
     if kind == "linear":
         return LinearCritic(obs_dim, n_heads)
     raise ValueError(f"unknown critic {kind!r}; choose mlp or linear")

@@ -92,7 +92,97 @@ class CategoricalMLPPolicy(Policy):
         return Categorical(self.logits_net(flat_obs(obs)))
 
 
-POLICY_KINDS = {"gaussian_mlp": GaussianMLPPolicy, "categorical_mlp": CategoricalMLPPolicy}
+#: The CNN of Table 1 (SPEC §5, car-racing): two convolutions of 24 and 12 channels, then dense
+#: layers of 32 and 16 units, tanh. Kernels and strides are not in the paper; these are ours.
+CNN_CHANNELS = (24, 12)
+CNN_KERNELS = (8, 4)
+CNN_STRIDES = (4, 2)
+CNN_HIDDEN = (32, 16)
+
+
+def is_image_space(shape: Sequence[int]) -> bool:
+    """An (H, W, C) observation with 1 to 4 channels: what the CNN policy takes."""
+    return len(shape) == 3 and 1 <= shape[2] <= 4 and shape[0] >= 16 and shape[1] >= 16
+
+
+class ConvTrunk(nn.Module):
+    """Pixels (batch, H, W, C), uint8 or float in [0, 255], → features (batch, n_features).
+
+    Convolutions (tanh after each), then a flatten; each image is scaled to [0, 1] first.
+    """
+
+    def __init__(self, obs_shape: Sequence[int], channels=CNN_CHANNELS, kernels=CNN_KERNELS, strides=CNN_STRIDES,
+                 activation="tanh", groups: int = 1):
+        super().__init__()
+        h, w, c = (int(x) for x in obs_shape)
+        self.groups = groups
+        layers: list[nn.Module] = []
+        n_in = c * groups
+        for ch, k, st in zip(channels, kernels, strides):
+            conv = nn.Conv2d(n_in, ch * groups, k, st, groups=groups)
+            nn.init.orthogonal_(conv.weight, gain=nn.init.calculate_gain(activation))
+            nn.init.zeros_(conv.bias)
+            layers += [conv, ACTIVATIONS[activation]()]
+            n_in = ch * groups
+            h, w = (h - k) // st + 1, (w - k) // st + 1
+            if h < 1 or w < 1:
+                raise ValueError(f"observations of shape {tuple(obs_shape)} are too small for the CNN")
+        self.net = nn.Sequential(*layers)
+        self.n_features = channels[-1] * h * w  # per group
+
+    def forward(self, obs: torch.Tensor) -> torch.Tensor:
+        x = obs.permute(0, 3, 1, 2) * (1.0 / 255.0)
+        if self.groups > 1:
+            x = x.repeat(1, self.groups, 1, 1)
+        return self.net(x).flatten(1)
+
+
+class _CNNPolicy(Policy):
+    def _build(self, obs_shape, n_out, hidden, activation, channels, kernels, strides):
+        self.trunk = ConvTrunk(obs_shape, channels, kernels, strides, activation)
+        self.head = mlp([self.trunk.n_features, *hidden, n_out], activation, out_gain=0.01)
+
+    def features(self, obs):
+        return self.head(self.trunk(obs))
+
+
+class GaussianCNNPolicy(_CNNPolicy):
+    """Table 1's CNN policy with a Gaussian head (state-independent log-std)."""
+
+    def __init__(self, obs_shape, act_dim: int, hidden=CNN_HIDDEN, activation="tanh", init_log_std=0.0,
+                 channels=CNN_CHANNELS, kernels=CNN_KERNELS, strides=CNN_STRIDES):
+        super().__init__()
+        obs_shape = [int(x) for x in obs_shape]
+        self.spec = dict(kind="gaussian_cnn", obs_shape=obs_shape, obs_dim=int(np.prod(obs_shape)), act_dim=int(act_dim),
+                         hidden=[int(h) for h in hidden], activation=activation, init_log_std=float(init_log_std),
+                         channels=[int(c) for c in channels], kernels=[int(k) for k in kernels],
+                         strides=[int(s) for s in strides])
+        self._build(obs_shape, act_dim, hidden, activation, channels, kernels, strides)
+        self.log_std = nn.Parameter(torch.full((act_dim,), float(init_log_std)))
+
+    def distribution(self, obs):
+        return DiagGaussian(self.features(obs), self.log_std)
+
+
+class CategoricalCNNPolicy(_CNNPolicy):
+    """Table 1's CNN policy with a categorical head (car-racing's 12 discrete actions)."""
+
+    def __init__(self, obs_shape, n_actions: int, hidden=CNN_HIDDEN, activation="tanh",
+                 channels=CNN_CHANNELS, kernels=CNN_KERNELS, strides=CNN_STRIDES):
+        super().__init__()
+        obs_shape = [int(x) for x in obs_shape]
+        self.spec = dict(kind="categorical_cnn", obs_shape=obs_shape, obs_dim=int(np.prod(obs_shape)),
+                         n_actions=int(n_actions), hidden=[int(h) for h in hidden], activation=activation,
+                         channels=[int(c) for c in channels], kernels=[int(k) for k in kernels],
+                         strides=[int(s) for s in strides])
+        self._build(obs_shape, n_actions, hidden, activation, channels, kernels, strides)
+
+    def distribution(self, obs):
+        return Categorical(self.features(obs))
+
+
+POLICY_KINDS = {"gaussian_mlp": GaussianMLPPolicy, "categorical_mlp": CategoricalMLPPolicy,
+                "gaussian_cnn": GaussianCNNPolicy, "categorical_cnn": CategoricalCNNPolicy}
 
 
 MAX_UNITS = 100_000  # bounds on sizes read from files, so a crafted file cannot exhaust memory
@@ -113,6 +203,19 @@ def _check_spec(kind: str, spec: dict) -> None:
     log_std = spec.get("init_log_std", 0.0)
     if not isinstance(log_std, (int, float)) or isinstance(log_std, bool) or not abs(log_std) <= 20:
         raise ValueError(f"invalid {kind} policy description: init_log_std={log_std!r}")
+    if kind.endswith("_cnn"):
+        shape = spec.get("obs_shape")
+        if not isinstance(shape, (list, tuple)) or len(shape) != 3 or not all(size(x) for x in shape) \
+                or not 1 <= shape[2] <= 4 or shape[0] * shape[1] > 4096 * 4096:
+            raise ValueError(f"invalid {kind} policy description: obs_shape={shape!r}")
+        if spec.get("obs_dim") != int(np.prod(shape)):
+            raise ValueError(f"invalid {kind} policy description: obs_dim={spec.get('obs_dim')!r} for obs_shape {shape}")
+        for key in ("channels", "kernels", "strides"):
+            v = spec.get(key, [])
+            if not isinstance(v, (list, tuple)) or not 1 <= len(v) <= 8 or not all(size(x) and x <= 4096 for x in v):
+                raise ValueError(f"invalid {kind} policy description: {key}={v!r}")
+        if not len(spec["channels"]) == len(spec["kernels"]) == len(spec["strides"]):
+            raise ValueError(f"invalid {kind} policy description: channels, kernels and strides differ in length")
 
 
 def build_policy(spec: dict) -> Policy:
@@ -124,17 +227,31 @@ def build_policy(spec: dict) -> Policy:
     if kind not in POLICY_KINDS:
         raise ValueError(f"unknown policy kind {kind!r}; known kinds: {', '.join(POLICY_KINDS)}")
     _check_spec(kind, spec)
+    if kind.endswith("_cnn"):
+        spec.pop("obs_dim")  # derived from obs_shape
     try:
         return POLICY_KINDS[kind](**spec)
     except (TypeError, ValueError, RuntimeError) as exc:
         raise ValueError(f"invalid {kind} policy description {spec}: {exc}") from None
 
 
-def policy_for_spaces(observation_space, action_space, hidden=(64, 32), activation="tanh", init_log_std=0.0) -> Policy:
-    """The MLP policy that fits a task's (flat) observation and action spaces."""
+def policy_for_spaces(observation_space, action_space, hidden=(64, 32), activation="tanh", init_log_std=0.0,
+                      network: str = "auto") -> Policy:
+    """The policy that fits a task's observation and action spaces: Table 1's CNN for images
+    ((H, W, C) with up to 4 channels), an MLP otherwise (``network`` = ``"cnn"`` / ``"mlp"`` forces one;
+    ``hidden`` is the MLP's layers, or the CNN's dense layers)."""
     import gymnasium as gym
 
-    obs_dim = int(np.prod(observation_space.shape))
+    shape = tuple(observation_space.shape)
+    cnn = network == "cnn" or (network == "auto" and is_image_space(shape))
+    if cnn:
+        if not is_image_space(shape):
+            raise ValueError(f"the CNN policy takes (H, W, C) images, not observations of shape {shape}")
+        if isinstance(action_space, gym.spaces.Discrete):
+            return CategoricalCNNPolicy(shape, int(action_space.n), hidden, activation)
+        if isinstance(action_space, gym.spaces.Box):
+            return GaussianCNNPolicy(shape, int(np.prod(action_space.shape)), hidden, activation, init_log_std)
+    obs_dim = int(np.prod(shape))
     if isinstance(action_space, gym.spaces.Discrete):
         return CategoricalMLPPolicy(obs_dim, int(action_space.n), hidden, activation)
     if isinstance(action_space, gym.spaces.Box):

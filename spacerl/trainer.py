@@ -103,9 +103,15 @@ class Trainer:
         self.chunk = cfg.chunk_size or default_chunk(tuple(obs_space.shape))
 
         torch.manual_seed(cfg.seed)
-        self.policy: Policy = policy_for_spaces(obs_space, act_space, cfg.policy_hidden, "tanh", cfg.init_log_std)
+        try:
+            self.policy: Policy = policy_for_spaces(obs_space, act_space, cfg.policy_hidden, "tanh", cfg.init_log_std,
+                                                    network=cfg.network)
+        except ValueError as exc:
+            raise SpaceRLError(str(exc)) from None
         obs_dim = int(np.prod(obs_space.shape))
-        self.critic = build_critic(cfg.critic, obs_dim, cfg.policy_hidden, "tanh", n_heads=3)
+        cnn = self.policy.spec["kind"].endswith("_cnn")
+        self.critic = build_critic(cfg.critic, obs_dim, cfg.policy_hidden, "tanh", n_heads=3,
+                                   obs_shape=tuple(obs_space.shape) if cnn else None)
         self.policy.to(self.device)
         self.critic.to(self.device)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr) if cfg.critic == "mlp" else None
