@@ -46,6 +46,12 @@ class TaskSpec:
     env: str | None = None
     max_envs: int = 16
     factory: Callable[[], gym.Env] | None = field(default=None, compare=False)
+    #: the environment allows one instance per process (libsumo): unless told otherwise, every
+    #: copy is stepped in its own worker process (:class:`~spacerl.envs.subproc.SubprocVecEnv`)
+    one_per_process: bool = False
+    #: names of the environment's exception types that mean its simulator died: the worker is
+    #: restarted and its episodes replayed, as for a killed worker
+    restart_on: tuple[str, ...] = ()
 
     @property
     def horizon(self) -> int | None:
@@ -70,7 +76,8 @@ class TaskSpec:
         """``num_envs`` copies as a :class:`VecEnv` (keywords go to each environment).
 
         ``workers``: step the copies in that many processes
-        (:class:`~spacerl.envs.subproc.SubprocVecEnv`); ``None`` or 0 steps them here, in turn.
+        (:class:`~spacerl.envs.subproc.SubprocVecEnv`); ``None`` or 0 steps them here, in turn,
+        except that ``None`` gives a :attr:`one_per_process` task one worker per copy.
         A native batched environment steps all copies in one call and takes no workers.
         """
         if self.vec_env is not None:
@@ -82,11 +89,13 @@ class TaskSpec:
             fn = functools.partial(self.factory, **kwargs) if kwargs else self.factory
         else:
             fn = functools.partial(gym.make, self.env_id, **kwargs)
+        if workers is None and self.one_per_process:
+            workers = num_envs
         try:
             if workers:
                 from spacerl.envs.subproc import SubprocVecEnv
 
-                return SubprocVecEnv(fn, num_envs, workers=workers)
+                return SubprocVecEnv(fn, num_envs, workers=workers, restart_on=self.restart_on)
             return SerialVecEnv([fn] * num_envs)
         except gym.error.Error as exc:
             raise SpaceRLError(f"cannot make environment {self.env_id!r}: {exc}") from None
@@ -112,6 +121,11 @@ TASKS: dict[str, TaskSpec] = {
     "AntGather": TaskSpec("AntGather", "spacerl/AntGather-v0", TABLE1["AntGather"],
                           vec_env="spacerl.envs.ant:AntGatherVecEnv", env="spacerl.envs.ant:AntGatherEnv",
                           max_envs=1000),
+    "Grid": TaskSpec("Grid", "spacerl/Grid-v0", TABLE1["Grid"], env="spacerl.envs.traffic.grid:GridEnv",
+                     max_envs=25, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException")),
+    "Bottleneck": TaskSpec("Bottleneck", "spacerl/Bottleneck-v0", TABLE1["Bottleneck"],
+                           env="spacerl.envs.traffic.bottleneck:BottleneckEnv",
+                           max_envs=25, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException")),
 }
 
 

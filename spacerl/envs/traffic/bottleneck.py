@@ -1,0 +1,163 @@
+"""``spacerl/Bottleneck-v0``: FLOW's bottleneck (bottleneck0 at scaling 1) on SUMO (SPEC §5 "Bottleneck (BN)").
+
+Edges 1–5 (100/310/140/280/155 m, 4/4/4/2/1 lanes, 23 m/s) with zipper merges at 4→2 and 2→1
+(lane i feeds lane ⌊i/2⌋). 2,500 veh/h enter edge 1 on random lanes at 10 m/s, 10 % of them
+autonomous (AVs); all drive with SUMO's default car following, speedMode 9, no lane changes.
+Sim step 0.5 s; 40 warm-up steps (no control) before the first observation; horizon 500.
+
+**Observation** (141), FLOW's layout: the lane-segments of edges 1–5 — (1, 3, 3, 3, 1)
+segments × (4, 4, 4, 2, 1) lanes = 35, segment-major within an edge — as 35 human counts / 20,
+35 AV counts / 20, 35 human mean speeds / 50, 35 AV mean speeds / 50; then the outflow over the
+last 20 sim steps, in veh/h / 2000.
+
+**Action** (20) ∈ [−1.5, 1.5]: one value per lane and half of edges 2, 3 and 4 (index
+offset(edge) + segment · lanes + lane, offsets 0, 8, 16); each AV there gets its maximum speed
+changed to clip(max speed + a, 0.01, 23); AVs on edges 1 and 5 and inside junctions get 23.
+
+**Reward**: the outflow over the last 5 s (10 sim steps), veh/h / 2000. **Cost**: the number
+of human vehicles whose speed has been below 5 m/s for more than 10 consecutive seconds (20
+sim steps), from the environment's own per-vehicle timers (SUMO's waiting time only counts
+speeds below 0.1 m/s). The timers and the outflow history run through the warm-up.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+import numpy as np
+from gymnasium import spaces
+
+from spacerl.envs.traffic import base as tc
+from spacerl.envs.traffic.base import SumoEnv
+from spacerl.envs.traffic.network import BOTTLENECK_SPEED, bottleneck_network
+
+VEHICLE_VARS = (tc.VAR_ROAD_ID, tc.VAR_LANE_INDEX, tc.VAR_LANEPOSITION, tc.VAR_SPEED)
+OBSERVED_SEGMENTS = {"1": 1, "2": 3, "3": 3, "4": 3, "5": 1}
+CONTROLLED_SEGMENTS = {"2": 2, "3": 2, "4": 2}  # per lane; edges 1 and 5 are not controlled
+NUM_VEHICLE_NORM, SPEED_NORM, OUTFLOW_NORM = 20.0, 50.0, 2000.0
+
+
+def outflow_rate(arrivals, steps: int, dt: float) -> float:
+    """FLOW's outflow rate in veh/h over the last ``steps`` sim steps (fewer at the start)."""
+    last = list(arrivals)[-steps:]
+    if not last:
+        return 0.0
+    return 3600.0 * sum(last) / (len(last) * dt)
+
+
+def segment_of(pos: float, length: float, n: int) -> int:
+    """The segment (of ``n`` equal ones) of an edge of ``length`` that position ``pos`` lies in
+    (FLOW's ``searchsorted(linspace(0, length, n + 1), pos) - 1``, kept within the edge)."""
+    return min(max(math.ceil(pos * n / length) - 1, 0), n - 1)
+
+
+class BottleneckEnv(SumoEnv):
+    """The bottleneck (see the module docstring).
+
+    Keyword arguments: ``horizon`` (500), ``warmup`` (40 sim steps), ``inflow`` (veh/h, 2500),
+    ``av_fraction`` (0.1), ``slow_speed`` (5 m/s), ``slow_time`` (10 s), ``sumo``,
+    ``render_mode``.
+    """
+
+    def __init__(self, horizon: int = 500, warmup: int = 40, inflow: float = 2500.0, av_fraction: float = 0.10,
+                 slow_speed: float = 5.0, slow_time: float = 10.0, sumo: str = "libsumo",
+                 render_mode: str | None = None, gui: bool = False):
+        super().__init__(bottleneck_network(inflow=inflow, av_fraction=av_fraction), step_length=0.5, horizon=horizon,
+                         sumo=sumo, render_mode=render_mode, gui=gui)
+        m = self.meta
+        self.edges: list[str] = m["edges"]
+        self.lanes, self.lengths = m["lanes"], m["lengths"]
+        self.warmup = int(warmup)
+        self.slow_speed = float(slow_speed)
+        self.slow_steps = int(round(slow_time / self.step_length))
+        # observed lane-segments: offset of each edge in the 35-vector
+        self.obs_offset, k = {}, 0
+        for e in self.edges:
+            self.obs_offset[e] = k
+            k += OBSERVED_SEGMENTS[e] * self.lanes[e]
+        self.n_obs_segments = k
+        self.act_offset, k = {}, 0
+        for e, n in CONTROLLED_SEGMENTS.items():
+            self.act_offset[e] = k
+            k += n * self.lanes[e]
+        self.observation_space = spaces.Box(-np.inf, np.inf, (4 * self.n_obs_segments + 1,), np.float64)
+        self.action_space = spaces.Box(-3 * self.step_length, 3 * self.step_length, (k,), np.float32)
+
+    # --- the simulation step ----------------------------------------------------------------
+    def _sim_step(self) -> None:
+        sim = self.sim
+        sim.simulationStep()
+        self._arrivals.append(sim.simulation.getArrivedNumber())
+        for vid in sim.simulation.getDepartedIDList():
+            sim.vehicle.setSpeedMode(vid, 9)
+            sim.vehicle.setLaneChangeMode(vid, 0)
+            sim.vehicle.subscribe(vid, VEHICLE_VARS)
+            if vid.startswith("av."):
+                self._av_max[vid] = BOTTLENECK_SPEED
+        for vid in sim.simulation.getArrivedIDList():
+            self._slow.pop(vid, None)
+            self._av_max.pop(vid, None)
+        self._vehicles = sim.vehicle.getAllSubscriptionResults()
+        for vid, v in self._vehicles.items():
+            if not vid.startswith("av."):
+                self._slow[vid] = self._slow.get(vid, 0) + 1 if v[tc.VAR_SPEED] < self.slow_speed else 0
+
+    def _on_reset(self) -> np.ndarray:
+        self._arrivals: deque[int] = deque(maxlen=20)
+        self._slow: dict[str, int] = {}
+        self._av_max: dict[str, float] = {}
+        self._vehicles: dict[str, dict] = {}
+        for _ in range(self.warmup):
+            self._sim_step()
+        return self._observe()
+
+    def _apply(self, action: np.ndarray) -> None:
+        setmax = self.sim.vehicle.setMaxSpeed
+        for vid, current in self._av_max.items():
+            v = self._vehicles.get(vid)
+            edge = v[tc.VAR_ROAD_ID] if v is not None else ""
+            if edge in CONTROLLED_SEGMENTS:
+                lanes = self.lanes[edge]
+                seg = segment_of(v[tc.VAR_LANEPOSITION], self.lengths[edge], CONTROLLED_SEGMENTS[edge])
+                a = action[self.act_offset[edge] + seg * lanes + v[tc.VAR_LANE_INDEX]]
+                new = min(max(current + float(a), 0.01), BOTTLENECK_SPEED)
+            else:
+                new = BOTTLENECK_SPEED
+            if new != current:
+                setmax(vid, new)
+                self._av_max[vid] = new
+
+    def _step(self, action):
+        self._apply(action)
+        self._sim_step()
+        obs = self._observe()
+        reward = outflow_rate(self._arrivals, 10, self.step_length) / OUTFLOW_NORM
+        cost = float(sum(1 for n in self._slow.values() if n > self.slow_steps))
+        return obs, reward, cost, False, {}
+
+    def _observe(self) -> np.ndarray:
+        n = self.n_obs_segments
+        count = np.zeros((2, n))
+        speed = np.zeros((2, n))
+        for vid, v in self._vehicles.items():
+            edge = v[tc.VAR_ROAD_ID]
+            off = self.obs_offset.get(edge)
+            if off is None:  # inside a junction
+                continue
+            seg = segment_of(v[tc.VAR_LANEPOSITION], self.lengths[edge], OBSERVED_SEGMENTS[edge])
+            k = off + seg * self.lanes[edge] + v[tc.VAR_LANE_INDEX]
+            av = int(vid.startswith("av."))
+            count[av, k] += 1
+            speed[av, k] += v[tc.VAR_SPEED]
+        mean = np.divide(speed, count, out=np.zeros_like(speed), where=count > 0) / SPEED_NORM
+        outflow = outflow_rate(self._arrivals, 20, self.step_length) / OUTFLOW_NORM
+        return np.concatenate([count[0] / NUM_VEHICLE_NORM, count[1] / NUM_VEHICLE_NORM, mean[0], mean[1], [outflow]])
+
+    def _picture_state(self) -> dict:
+        ids = list(self._vehicles)
+        xy = np.array([self.sim.vehicle.getPosition(v) for v in ids]).reshape(-1, 2)
+        speeds = np.array([self._vehicles[v][tc.VAR_SPEED] for v in ids])
+        return {"xy": xy, "speeds": speeds, "max_speed": BOTTLENECK_SPEED, "lights": {},
+                "autonomous": np.array([v.startswith("av.") for v in ids], dtype=bool),
+                "caption": f"t={self._t * self.step_length:.1f}s  outflow {outflow_rate(self._arrivals, 20, 0.5):.0f} veh/h"}
