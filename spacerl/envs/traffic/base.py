@@ -157,6 +157,18 @@ class SumoEnv(gym.Env):
                                f"{str(exc).strip() or 'no message'}); check the network in {self.net.net_file.parent} "
                                f"or reinstall SUMO: {INSTALL_HINT}") from None
 
+    def _advance(self) -> None:
+        """One SUMO simulation step."""
+        self.sim.simulationStep()
+        self._loaded_only = False
+
+    def _vehicle_results(self) -> dict:
+        """The subscription results of the vehicles (libsumo keeps the previous simulation's
+        until the first step after a ``load()``: none then, as no vehicle has entered yet)."""
+        if self._loaded_only:
+            return {}
+        return self.sim.vehicle.getAllSubscriptionResults()
+
     def close(self) -> None:
         global _libsumo_owner
         if self.sim is not None and os.getpid() == self._pid:
@@ -180,6 +192,7 @@ class SumoEnv(gym.Env):
         sumo_seed = int(self.np_random.integers(0, 2**31 - 1))
         self._t = 0
         self._load(sumo_seed)
+        self._loaded_only = True
         obs = self._on_reset()
         return obs, {}
 

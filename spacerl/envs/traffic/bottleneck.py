@@ -87,7 +87,7 @@ class BottleneckEnv(SumoEnv):
     # --- the simulation step ----------------------------------------------------------------
     def _sim_step(self) -> None:
         sim = self.sim
-        sim.simulationStep()
+        self._advance()
         self._arrivals.append(sim.simulation.getArrivedNumber())
         for vid in sim.simulation.getDepartedIDList():
             sim.vehicle.setSpeedMode(vid, 9)
@@ -98,7 +98,7 @@ class BottleneckEnv(SumoEnv):
         for vid in sim.simulation.getArrivedIDList():
             self._slow.pop(vid, None)
             self._av_max.pop(vid, None)
-        self._vehicles = sim.vehicle.getAllSubscriptionResults()
+        self._vehicles = self._vehicle_results()
         for vid, v in self._vehicles.items():
             if not vid.startswith("av."):
                 self._slow[vid] = self._slow.get(vid, 0) + 1 if v[tc.VAR_SPEED] < self.slow_speed else 0

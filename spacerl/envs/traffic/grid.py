@@ -117,7 +117,7 @@ class GridEnv(SumoEnv):
                 self.yellow[i] = True
                 self.yellow_time[i] = 0.0
                 self.since_change[i] = 0.0
-        self.sim.simulationStep()
+        self._advance()
         self.since_change += self.step_length
         self.red_time += self.step_length
         obs = self._observe()
@@ -131,7 +131,7 @@ class GridEnv(SumoEnv):
         for vid in sim.simulation.getDepartedIDList():
             sim.vehicle.setSpeedMode(vid, 25)
             sim.vehicle.subscribe(vid, VEHICLE_VARS)
-        self._vehicles = sim.vehicle.getAllSubscriptionResults()
+        self._vehicles = self._vehicle_results()
         road, lanepos, speed = tc.VAR_ROAD_ID, tc.VAR_LANEPOSITION, tc.VAR_SPEED
         by_edge: dict[str, list[tuple[float, float]]] = {}
         for v in self._vehicles.values():

@@ -1,0 +1,417 @@
+"""The SUMO traffic tasks (SPEC §5 Grid, Bottleneck, Driving SUMO): spaces, the cost semantics
+of the lights, FLOW's observations and rewards recomputed from SUMO through other TraCI calls,
+the bottleneck's own slow-vehicle timers, seeding, worker crashes, bad set-ups and pictures."""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+import signal
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+pytest.importorskip("libsumo")
+
+import spacerl  # noqa: E402,F401  (registers the tasks)
+from spacerl.envs.subproc import SubprocVecEnv  # noqa: E402
+from spacerl.envs.traffic import network  # noqa: E402
+from spacerl.envs.traffic.base import RESTART_ON  # noqa: E402
+from spacerl.envs.traffic.bottleneck import BottleneckEnv  # noqa: E402
+from spacerl.envs.traffic.grid import GridEnv  # noqa: E402
+from spacerl.errors import SpaceRLError  # noqa: E402
+from spacerl.tasks import TASKS, get_task  # noqa: E402
+
+
+# function-scoped: one environment alive at a time keeps each on this process's libsumo
+@pytest.fixture
+def grid():
+    env = GridEnv(horizon=400)
+    yield env
+    env.close()
+
+
+@pytest.fixture
+def bottleneck():
+    env = BottleneckEnv(horizon=500)
+    yield env
+    env.close()
+
+
+# --- spaces and registration -----------------------------------------------------------------
+
+def test_spaces_and_registration():
+    for env_id, obs, act, horizon, bound in (("spacerl/Grid-v0", 156, 4, 400, 1.0),
+                                             ("spacerl/Bottleneck-v0", 141, 20, 500, 1.5)):
+        env = gym.make(env_id)
+        assert env.observation_space.shape == (obs,)
+        assert env.action_space.shape == (act,)
+        assert np.all(env.action_space.high == bound) and np.all(env.action_space.low == -bound)
+        assert env.spec.max_episode_steps == horizon
+        o, _ = env.reset(seed=0)
+        assert o.shape == (obs,) and np.all(np.isfinite(o))
+        env.close()
+    for name in ("Grid", "Bottleneck"):
+        spec = get_task(name)
+        assert spec.horizon == {"Grid": 400, "Bottleneck": 500}[name]
+        assert spec.preset.critic == "linear" and spec.preset.projection == "l2"
+        assert spec.preset.policy_hidden == {"Grid": (16, 16), "Bottleneck": (50, 25)}[name]
+
+
+def test_network_facts(grid):
+    grid.reset(seed=0)
+    sim = grid.sim
+    edges = [e for e in sim.edge.getIDList() if not e.startswith(":")]
+    assert len(edges) == 24
+    lengths = sorted(sim.lane.getLength(f"{e}_0") for e in edges)
+    assert lengths == [100.0] * 8 + [300.0] * 16  # 8 exit edges; 8 entry and 8 inner edges
+    assert {sim.lane.getMaxSpeed(f"{e}_0") for e in edges} == {35.0}
+    assert sorted(sim.trafficlight.getIDList()) == ["J0", "J1", "J2", "J3"]
+    for j in sim.trafficlight.getIDList():
+        assert len(sim.trafficlight.getControlledLinks(j)) == 4  # straight through only
+    grid.close()
+    bottleneck = BottleneckEnv()
+    bottleneck.reset(seed=0)
+    assert bottleneck._sim_backend == "libsumo"
+    sim = bottleneck.sim
+    for edge, length, lanes in zip("12345", (100, 310, 140, 280, 155), (4, 4, 4, 2, 1)):
+        assert sim.edge.getLaneNumber(edge) == lanes
+        assert sim.lane.getLength(f"{edge}_0") == pytest.approx(length)
+        assert sim.lane.getMaxSpeed(f"{edge}_0") == 23.0
+    # zipper merges: lane i of edge 3 feeds lane i // 2 of edge 4, lane i of edge 4 lane 0 of edge 5
+    for edge, nxt, lanes in (("3", "4", 4), ("4", "5", 2)):
+        for i in range(lanes):
+            targets = {link[0] for link in sim.lane.getLinks(f"{edge}_{i}")}
+            assert targets == {f"{nxt}_{i // 2}"}
+    assert sim.simulation.getTime() == pytest.approx(40 * 0.5)  # the warm-up
+    bottleneck.close()
+
+
+# --- grid: the lights and their cost ----------------------------------------------------------
+
+def test_grid_never_switching_pays_4_per_second_from_second_8(grid):
+    for _ in range(2):  # the second episode starts from load(): nothing left of the first
+        obs, _ = grid.reset(seed=3)
+        np.testing.assert_array_equal(obs[:144], 0.0)  # no vehicle has entered yet
+        np.testing.assert_array_equal(obs[144:], [0.0] * 4 + [0.0] * 4 + [0.0] * 4)
+        costs = [grid.step(-np.ones(4))[4]["cost"] for _ in range(30)]
+        assert costs[:7] == [0.0] * 7
+        assert costs[7:] == [4.0] * 23  # step k ends at second k: from second 8 on
+
+
+def test_grid_switching_every_second_pays_nothing_and_yellow_lasts_3_s(grid):
+    grid.reset(seed=3)
+    states, costs = [], []
+    for _ in range(40):
+        _, _, _, _, info = grid.step(np.ones(4))
+        costs.append(info["cost"])
+        states.append(grid.sim.trafficlight.getRedYellowGreenState("J0"))
+    assert sum(costs) == 0.0
+    # vertical yellow 3 s, horizontal green 1 s, horizontal yellow 3 s, vertical green 1 s, ...
+    cycle = ["yryr"] * 3 + ["rGrG"] + ["ryry"] * 3 + ["GrGr"]
+    assert states == (cycle * 5)[:40]
+
+
+def fixed_cycle_cost(env, green: int, steps: int = 120) -> float:
+    """Total cost of switching each light once its green has been shown ``green`` seconds."""
+    env.reset(seed=1)
+    n = 4
+    since = 156 - 12  # observation block: seconds since the last change, direction, yellow
+    obs = env._observe()
+    total = 0.0
+    for _ in range(steps):
+        action = np.where(obs[since:since + n] >= green, 1.0, -1.0)
+        obs, _, _, _, info = env.step(action)
+        total += info["cost"]
+    return total
+
+
+def test_grid_greens_of_4_s_are_free_and_of_5_s_cost(grid):
+    assert fixed_cycle_cost(grid, 1) == 0.0
+    assert fixed_cycle_cost(grid, 4) == 0.0
+    # a 5 s green keeps the other direction red 5 + 3 = 8 s: one unit per light and red phase
+    # (the first red phase of the horizontal direction starts at 0 with the vertical green)
+    cycle = 2 * (5 + 3)
+    expected = 4 * sum(1 for start in range(0, 120, cycle // 2) if start + 8 <= 120)
+    assert fixed_cycle_cost(grid, 5) == expected
+
+
+def test_grid_observation_and_reward_recomputed_from_sumo(grid):
+    rng = np.random.default_rng(0)
+    grid.reset(seed=5)
+    sim = grid.sim
+    checked = 0
+    for t in range(150):
+        obs, reward, _, _, _ = grid.step(rng.uniform(-1, 1, 4))
+        if t % 10:
+            continue
+        edges = sorted(e for e in sim.edge.getIDList() if not e.startswith(":"))
+        blocks = {"speed": [], "dist": [], "code": []}
+        for j in ("J0", "J1", "J2", "J3"):
+            r, c = divmod(int(j[1]), 2)
+            # incoming from the bottom, right, top, left (see grid_network's names)
+            incoming = [f"n{c}_{r}", f"w{r}_{1 - c}", f"s{c}_{1 - r}", f"e{r}_{c}"]
+            for e in incoming:
+                ids = sim.edge.getLastStepVehicleIDs(e)
+                length = sim.lane.getLength(f"{e}_0")
+                near = sorted(ids, key=lambda v: length - sim.vehicle.getLanePosition(v))[:2]
+                for v in near:
+                    blocks["speed"].append(sim.vehicle.getSpeed(v) / 35)
+                    blocks["dist"].append((length - sim.vehicle.getLanePosition(v)) / 300)
+                    blocks["code"].append(edges.index(e) / 23)
+                for b in blocks.values():
+                    b.extend([0.0] * (2 - len(near)))
+        density = [5 * len(sim.edge.getLastStepVehicleIDs(e)) / sim.lane.getLength(f"{e}_0") for e in edges]
+        mean = [np.mean([sim.vehicle.getSpeed(v) for v in sim.edge.getLastStepVehicleIDs(e)]) / 35
+                if sim.edge.getLastStepVehicleIDs(e) else 0.0 for e in edges]
+        expected = np.array(blocks["speed"] + blocks["dist"] + blocks["code"] + density + mean)
+        np.testing.assert_allclose(obs[:144], expected, atol=1e-9)
+        v = np.array([sim.vehicle.getSpeed(x) for x in sim.vehicle.getIDList()])
+        if len(v):
+            want = max(50 * math.sqrt(len(v)) - math.sqrt(np.sum((v - 50) ** 2)), 0) / (50 * math.sqrt(len(v)))
+        else:
+            want = 0.0
+        assert reward == pytest.approx(want, abs=1e-9)
+        checked += 1
+    assert checked == 15
+    states = [sim.trafficlight.getRedYellowGreenState(j) for j in ("J0", "J1", "J2", "J3")]
+    np.testing.assert_array_equal(obs[-8:-4], [0.0 if s in ("GrGr", "ryry") else 1.0 for s in states])
+    np.testing.assert_array_equal(obs[-4:], [1.0 if "y" in s else 0.0 for s in states])
+
+
+# --- bottleneck ---------------------------------------------------------------------------------
+
+def test_bottleneck_observation_reward_and_cost_recomputed_from_sumo():
+    # warmup 0 and a heavier inflow so that the test sees every step and a queue forms early
+    env = BottleneckEnv(horizon=300, warmup=0, inflow=3600)
+    env.reset(seed=2)
+    sim = env.sim
+    rng = np.random.default_rng(1)
+    lanes = dict(zip("12345", (4, 4, 4, 2, 1)))
+    obs_segments = dict(zip("12345", (1, 3, 3, 3, 1)))
+    timers: dict[str, int] = {}
+    arrivals: list[int] = []
+    costs = []
+    for t in range(300):
+        obs, reward, _, _, info = env.step(rng.uniform(-1.5, 1.5, 20))
+        arrivals.append(sim.simulation.getArrivedNumber())
+        for v in list(timers):
+            if v not in sim.vehicle.getIDList():
+                del timers[v]
+        for v in sim.vehicle.getIDList():
+            if sim.vehicle.getTypeID(v) == "human":  # (an AV's type becomes "av@ID" once its speed is set)
+                timers[v] = timers.get(v, 0) + 1 if sim.vehicle.getSpeed(v) < 5 else 0
+        want_cost = sum(1 for n in timers.values() if n * 0.5 > 10)
+        assert info["cost"] == want_cost
+        costs.append(want_cost)
+        last = arrivals[-10:]
+        assert reward == pytest.approx(3600 * sum(last) / (len(last) * 0.5) / 2000)
+        if t % 25:
+            continue
+        count, speed = np.zeros((2, 35)), np.zeros((2, 35))
+        k = 0
+        for edge in "12345":
+            length = sim.lane.getLength(f"{edge}_0")
+            bounds = np.linspace(0, length, obs_segments[edge] + 1)
+            for lane in range(lanes[edge]):
+                for v in sim.lane.getLastStepVehicleIDs(f"{edge}_{lane}"):
+                    seg = int(np.clip(np.searchsorted(bounds, sim.vehicle.getLanePosition(v)) - 1, 0, None))
+                    av = sim.vehicle.getTypeID(v).split("@")[0] == "av"
+                    count[int(av), k + seg * lanes[edge] + lane] += 1
+                    speed[int(av), k + seg * lanes[edge] + lane] += sim.vehicle.getSpeed(v)
+            k += obs_segments[edge] * lanes[edge]
+        mean = np.where(count > 0, speed / np.maximum(count, 1), 0) / 50
+        last = arrivals[-20:]
+        want = np.concatenate([count[0] / 20, count[1] / 20, mean[0], mean[1], [3600 * sum(last) / (len(last) * 0.5) / 2000]])
+        np.testing.assert_allclose(obs, want, atol=1e-9)
+    assert max(costs) > 0  # the queue made some humans slow for more than 10 s
+    env.close()
+
+
+def test_bottleneck_actions_set_av_max_speeds(bottleneck):
+    bottleneck.reset(seed=4)
+    sim = bottleneck.sim
+    rng = np.random.default_rng(2)
+    offsets, lanes = {"2": 0, "3": 8, "4": 16}, {"2": 4, "3": 4, "4": 2}
+    seen = set()
+    for _ in range(120):
+        before = {}
+        for v in sim.vehicle.getIDList():
+            if sim.vehicle.getTypeID(v).split("@")[0] == "av":
+                before[v] = (sim.vehicle.getRoadID(v), sim.vehicle.getLaneIndex(v), sim.vehicle.getLanePosition(v),
+                             sim.vehicle.getMaxSpeed(v))
+        action = rng.uniform(-1.5, 1.5, 20)
+        bottleneck.step(action)
+        alive = set(sim.vehicle.getIDList())
+        for v, (edge, lane, pos, vmax) in before.items():
+            if v not in alive:
+                continue
+            if edge in offsets:
+                length = sim.lane.getLength(f"{edge}_0")
+                seg = 0 if pos <= length / 2 else 1
+                want = min(max(vmax + action[offsets[edge] + seg * lanes[edge] + lane], 0.01), 23.0)
+                seen.add(edge)
+            else:
+                want = 23.0
+            assert sim.vehicle.getMaxSpeed(v) == pytest.approx(want, abs=1e-9)
+    assert seen == {"2", "3", "4"}
+
+
+def test_seeded_determinism():
+    env = BottleneckEnv(horizon=60)
+    rng = np.random.default_rng(0)
+    actions = rng.uniform(-1.5, 1.5, (60, 20))
+
+    def rollout(seed):
+        out = [env.reset(seed=seed)[0]]
+        for a in actions:
+            o, r, _, _, info = env.step(a)
+            out += [o, [r, info["cost"]]]
+        return np.concatenate([np.ravel(x) for x in out])
+
+    a, b, c = rollout(7), rollout(7), rollout(8)
+    env.close()
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)  # random departure lanes and driver imperfection
+
+
+def test_traci_backend_gives_the_libsumo_trajectory_and_libsumo_is_shared_safely():
+    actions = np.random.default_rng(3).uniform(-1, 1, (25, 4))
+    first = GridEnv(horizon=25)  # holds this process's libsumo
+    second = GridEnv(horizon=25)  # must not clobber it: falls back to TraCI
+    explicit = GridEnv(horizon=25, sumo="traci")
+    runs = []
+    for env in (first, second, explicit):
+        out = [np.append(env.reset(seed=11)[0], [0.0, 0.0])]
+        out += [np.append(o, [r, i["cost"]]) for o, r, _, _, i in (env.step(a) for a in actions)]
+        runs.append(np.array(out))
+    assert first._sim_backend == "libsumo" and second._sim_backend == "traci" and explicit._sim_backend == "traci"
+    for env in (first, second, explicit):
+        env.close()
+    np.testing.assert_allclose(runs[1], runs[0], atol=1e-9)
+    np.testing.assert_allclose(runs[2], runs[0], atol=1e-9)
+
+
+# --- process-parallel stepping, crashes ---------------------------------------------------------
+
+def sample(vec, steps=50, kill_at=None, seed=0):
+    rng = np.random.default_rng(seed)
+    out = [vec.reset([100 + i for i in range(vec.num_envs)])]
+    for t in range(steps):
+        if kill_at is not None and t == kill_at:
+            os.kill(vec.worker_pids()[1], signal.SIGKILL)
+        s = vec.step(rng.uniform(-1, 1, (vec.num_envs, vec.action_space.shape[0])))
+        out += [s.obs, s.reward[:, None], s.cost[:, None], s.terminated[:, None], s.final_obs]
+    vec.close()
+    return np.concatenate([np.asarray(x, dtype=np.float64).reshape(vec.num_envs, -1) for x in out], axis=1)
+
+
+def test_grid_task_steps_one_copy_per_worker_and_a_killed_worker_costs_nothing(capfd):
+    spec = TASKS["Grid"]
+    vec = spec.make_vec(3, horizon=20)  # episodes of 20 steps: 50 steps cross two resets
+    assert isinstance(vec, SubprocVecEnv) and vec.num_workers == 3 and vec.horizon == 400
+    clean = sample(vec)
+    capfd.readouterr()
+    killed = sample(spec.make_vec(3, horizon=20), kill_at=27)
+    assert "worker 1" in capfd.readouterr().err
+    np.testing.assert_array_equal(killed, clean)
+    one = sample(spec.make_vec(3, workers=1, horizon=20))  # one process: two of the copies on TraCI
+    np.testing.assert_allclose(one, clean, atol=1e-9)
+
+
+class CrashingGrid(GridEnv):
+    """Raises SUMO's FatalTraCIError once, at step 7 of its first episode of the first process."""
+
+    def __init__(self, flag, **kw):
+        super().__init__(**kw)
+        self.flag = flag
+
+    def step(self, action):
+        if self._t == 7 and os.path.exists(self.flag):
+            os.remove(self.flag)
+            import libsumo
+
+            raise libsumo.FatalTraCIError("connection closed by SUMO")
+        return super().step(action)
+
+
+def test_a_sumo_crash_inside_an_episode_restarts_the_worker(tmp_path, capfd):
+    flag = tmp_path / "crash"
+    make = functools.partial(CrashingGrid, str(flag), horizon=15)
+    clean = sample(SubprocVecEnv(make, 2, workers=2, restart_on=RESTART_ON), steps=20)
+    flag.write_text("")
+    capfd.readouterr()
+    crashed = sample(SubprocVecEnv(make, 2, workers=2, restart_on=RESTART_ON), steps=20)
+    assert not flag.exists()
+    err = capfd.readouterr().err
+    assert "FatalTraCIError" in err and "restarted" in err
+    np.testing.assert_array_equal(crashed, clean)
+
+
+# --- bad set-ups ---------------------------------------------------------------------------------
+
+def test_missing_netconvert_is_one_clear_error(monkeypatch):
+    import sumolib
+
+    monkeypatch.setattr(sumolib, "checkBinary", lambda name, *a, **k: "/nonexistent/" + name)
+    monkeypatch.setattr(network.shutil, "which", lambda name: None)
+    with pytest.raises(SpaceRLError, match="netconvert was not found.*pip install eclipse-sumo"):
+        network.find_binary("netconvert")
+
+
+def test_missing_libsumo_is_one_clear_error(monkeypatch):
+    import builtins
+
+    real = builtins.__import__
+
+    def no_libsumo(name, *a, **k):
+        if name == "libsumo":
+            raise ImportError("No module named 'libsumo'")
+        return real(name, *a, **k)
+
+    monkeypatch.setattr(builtins, "__import__", no_libsumo)
+    with pytest.raises(SpaceRLError, match="libsumo cannot be imported.*pip install eclipse-sumo libsumo"):
+        GridEnv()
+
+
+def test_a_network_that_fails_to_build_is_one_clear_error():
+    spec = network.grid_network()
+    broken = network.NetworkSpec("broken", spec.nodes, spec.edges.replace('to="J1"', 'to="nowhere"'),
+                                 spec.connections, spec.routes)
+    with pytest.raises(SpaceRLError, match="netconvert failed to build the broken network"):
+        network.build(broken)
+
+
+def test_a_sumo_start_up_error_is_one_clear_error():
+    env = GridEnv(horizon=5)
+    env._extra_args = ("--no-such-option", "1")
+    with pytest.raises(SpaceRLError, match="SUMO failed to start the grid network"):
+        env.reset(seed=0)
+    env._extra_args = ()
+    assert env.reset(seed=0)[0].shape == (156,)  # and the environment recovers
+    env.close()
+
+
+# --- pictures ------------------------------------------------------------------------------------
+
+def test_pictures_show_roads_vehicles_and_lights():
+    env = GridEnv(horizon=30, render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(30):
+        env.step(-np.ones(4))
+    img = env.render()
+    env.close()
+    assert img.dtype == np.uint8 and img.ndim == 3 and img.shape[2] == 3
+    colours = {tuple(c) for c in img.reshape(-1, 3)[::7]}
+    assert (120, 120, 120) in colours  # roads
+    assert (210, 0, 0) in colours and (0, 170, 0) in colours  # red and green signals
+    reds = np.all(img == (220, 40, 30), axis=-1).sum()  # vehicles standing at the red lights
+    assert reds > 0
+    env = BottleneckEnv(horizon=5, render_mode="rgb_array")
+    env.reset(seed=0)
+    env.step(np.zeros(20))
+    img = env.render()
+    env.close()
+    assert img.shape[1] == 720 and img.shape[0] >= 720 / 5
