@@ -247,15 +247,22 @@ class _BatchSims:
         self.qvel = self._b.bind("qvel")
         self.ctrl = self._b.bind("ctrl")
         self._warning = self._b.warning  # (nsim, mjNWARNING, 2): lastinfo, number
+        self._error = batch.SimulationError
 
     def step(self) -> np.ndarray:
         """mj_step every copy with its ``ctrl``; returns the copies whose state MuJoCo found
         diverged (and replaced by the model's default)."""
-        self._b.step()
+        failed = None
+        try:
+            self._b.step()
+        except self._error as exc:  # those copies kept their state; the others stepped
+            failed = np.asarray(exc.ids)
         counts = self._warning[:, _BAD, 1]  # a view
         bad = counts.any(axis=1)
         if bad.any():
             counts[bad] = 0
+        if failed is not None:
+            bad[failed] = True
         return bad
 
     def reset(self, idx: np.ndarray, qpos: np.ndarray, qvel: np.ndarray) -> None:
