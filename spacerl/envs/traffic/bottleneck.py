@@ -77,6 +77,8 @@ class BottleneckEnv(SumoEnv):
             self.obs_offset[e] = k
             k += OBSERVED_SEGMENTS[e] * self.lanes[e]
         self.n_obs_segments = k
+        self._obs_geometry = {e: (self.obs_offset[e], OBSERVED_SEGMENTS[e], self.lanes[e], self.lengths[e])
+                              for e in self.edges}
         self.act_offset, k = {}, 0
         for e, n in CONTROLLED_SEGMENTS.items():
             self.act_offset[e] = k
@@ -85,7 +87,8 @@ class BottleneckEnv(SumoEnv):
         self.action_space = spaces.Box(-3 * self.step_length, 3 * self.step_length, (k,), np.float32)
 
     # --- the simulation step ----------------------------------------------------------------
-    def _sim_step(self) -> None:
+    def _sim_step(self, observe: bool) -> np.ndarray | None:
+        """One SUMO step: departures, arrivals, the slow timers; with ``observe``, the observation."""
         sim = self.sim
         self._advance()
         self._arrivals.append(sim.simulation.getArrivedNumber())
@@ -98,10 +101,34 @@ class BottleneckEnv(SumoEnv):
         for vid in sim.simulation.getArrivedIDList():
             self._slow.pop(vid, None)
             self._av_max.pop(vid, None)
-        self._vehicles = self._vehicle_results()
-        for vid, v in self._vehicles.items():
-            if not vid.startswith("av."):
-                self._slow[vid] = self._slow.get(vid, 0) + 1 if v[tc.VAR_SPEED] < self.slow_speed else 0
+        self._vehicles = vehicles = self._vehicle_results()
+        slow, limit = self._slow, self.slow_speed
+        speed_key, road_key, pos_key, lane_key = tc.VAR_SPEED, tc.VAR_ROAD_ID, tc.VAR_LANEPOSITION, tc.VAR_LANE_INDEX
+        if not observe:
+            for vid, v in vehicles.items():
+                if not vid.startswith("av."):
+                    slow[vid] = slow.get(vid, 0) + 1 if v[speed_key] < limit else 0
+            return None
+        n = self.n_obs_segments
+        count, total = [0.0] * (2 * n), [0.0] * (2 * n)  # humans then AVs
+        geometry = self._obs_geometry
+        for vid, v in vehicles.items():
+            speed = v[speed_key]
+            av = vid.startswith("av.")
+            if not av:
+                slow[vid] = slow.get(vid, 0) + 1 if speed < limit else 0
+            g = geometry.get(v[road_key])
+            if g is None:  # inside a junction
+                continue
+            off, segments, lanes, length = g
+            seg = min(max(math.ceil(v[pos_key] * segments / length) - 1, 0), segments - 1)  # = segment_of
+            k = off + seg * lanes + v[lane_key] + (n if av else 0)
+            count[k] += 1.0
+            total[k] += speed
+        c, t = np.array(count), np.array(total)
+        mean = np.divide(t, c, out=np.zeros_like(t), where=c > 0) / SPEED_NORM
+        outflow = outflow_rate(self._arrivals, 20, self.step_length) / OUTFLOW_NORM
+        return np.concatenate([c / NUM_VEHICLE_NORM, mean, [outflow]])
 
     def _on_reset(self) -> np.ndarray:
         self._arrivals: deque[int] = deque(maxlen=20)
@@ -109,7 +136,7 @@ class BottleneckEnv(SumoEnv):
         self._av_max: dict[str, float] = {}
         self._vehicles: dict[str, dict] = {}
         for _ in range(self.warmup):
-            self._sim_step()
+            self._sim_step(observe=False)
         return self._observe()
 
     def _apply(self, action: np.ndarray) -> None:
@@ -129,30 +156,28 @@ class BottleneckEnv(SumoEnv):
                 self._av_max[vid] = new
 
     def _step(self, action):
-        self._apply(action)
-        self._sim_step()
-        obs = self._observe()
+        self._apply(np.clip(action, self.action_space.low, self.action_space.high))
+        obs = self._sim_step(observe=True)
         reward = outflow_rate(self._arrivals, 10, self.step_length) / OUTFLOW_NORM
         cost = float(sum(1 for n in self._slow.values() if n > self.slow_steps))
         return obs, reward, cost, False, {}
 
     def _observe(self) -> np.ndarray:
+        """The observation of the current vehicles (without advancing the timers)."""
         n = self.n_obs_segments
-        count = np.zeros((2, n))
-        speed = np.zeros((2, n))
+        count, total = np.zeros(2 * n), np.zeros(2 * n)
         for vid, v in self._vehicles.items():
-            edge = v[tc.VAR_ROAD_ID]
-            off = self.obs_offset.get(edge)
-            if off is None:  # inside a junction
+            g = self._obs_geometry.get(v[tc.VAR_ROAD_ID])
+            if g is None:
                 continue
-            seg = segment_of(v[tc.VAR_LANEPOSITION], self.lengths[edge], OBSERVED_SEGMENTS[edge])
-            k = off + seg * self.lanes[edge] + v[tc.VAR_LANE_INDEX]
-            av = int(vid.startswith("av."))
-            count[av, k] += 1
-            speed[av, k] += v[tc.VAR_SPEED]
-        mean = np.divide(speed, count, out=np.zeros_like(speed), where=count > 0) / SPEED_NORM
+            off, segments, lanes, length = g
+            k = off + segment_of(v[tc.VAR_LANEPOSITION], length, segments) * lanes + v[tc.VAR_LANE_INDEX]
+            k += n if vid.startswith("av.") else 0
+            count[k] += 1.0
+            total[k] += v[tc.VAR_SPEED]
+        mean = np.divide(total, count, out=np.zeros_like(total), where=count > 0) / SPEED_NORM
         outflow = outflow_rate(self._arrivals, 20, self.step_length) / OUTFLOW_NORM
-        return np.concatenate([count[0] / NUM_VEHICLE_NORM, count[1] / NUM_VEHICLE_NORM, mean[0], mean[1], [outflow]])
+        return np.concatenate([count / NUM_VEHICLE_NORM, mean, [outflow]])
 
     def _picture_state(self) -> dict:
         ids = list(self._vehicles)
