@@ -44,7 +44,7 @@ def test_figures_share_identical_runs():
 
 
 def test_unknown_names_are_clear_errors(capsys, tmp_path):
-    for args in (["fig99"], ["fig10", "--tasks", "AntCircle"], ["fig10", "--tasks", "Nope"]):
+    for args in (["fig99"], ["fig10", "--tasks", "AntCircle2"], ["fig10", "--tasks", "Nope"]):
         try:
             rc = main(["experiment", *args, "--out", str(tmp_path)])
         except SystemExit as exc:
