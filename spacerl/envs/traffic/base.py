@@ -101,7 +101,7 @@ class SumoEnv(gym.Env):
         self._label: str | None = None
         self._pid = os.getpid()
         self._t = 0
-        self._lane_shapes = None
+        self._canvas = None
 
     # --- the simulation ---------------------------------------------------------------------
     def _args(self, seed: int) -> list[str]:
@@ -206,13 +206,12 @@ class SumoEnv(gym.Env):
     def render(self):
         if self.render_mode != "rgb_array":
             return None
-        from spacerl.envs.traffic.picture import draw
-
-        if self._lane_shapes is None:
+        if self._canvas is None:
             from spacerl.envs.traffic.network import read_lane_shapes
+            from spacerl.envs.traffic.picture import Canvas
 
-            self._lane_shapes = read_lane_shapes(self.net.net_file)
-        return draw(self._lane_shapes, **self._picture_state())
+            self._canvas = Canvas(read_lane_shapes(self.net.net_file))
+        return self._canvas.draw(**self._picture_state())
 
     # --- subclasses -------------------------------------------------------------------------
     def _on_reset(self) -> np.ndarray:

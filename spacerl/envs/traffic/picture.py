@@ -28,6 +28,52 @@ def speed_colour(speed: float, max_speed: float) -> tuple[int, int, int]:
     return int(220 - 400 * (f - 0.5)), 200, 30
 
 
+class Canvas:
+    """The static part of a picture (roads, the world-to-pixel map), drawn once per network."""
+
+    def __init__(self, lane_shapes: dict[str, np.ndarray], width: int = 720, min_aspect: float = 1 / 5):
+        self.lane_shapes = lane_shapes
+        pts = np.concatenate(list(lane_shapes.values())) if lane_shapes else np.zeros((1, 2))
+        self.lo = pts.min(0) - 10.0
+        span = np.maximum(pts.max(0) + 10.0 - self.lo, 1.0)
+        self.sx = self.sy = (width - 20) / span[0]
+        if span[1] * self.sy < min_aspect * width:
+            self.sy = min_aspect * width / span[1]  # a long, flat network: stretch it vertically
+        self.width, self.height = width, int(span[1] * self.sy) + 40
+        self.background = Image.new("RGB", (self.width, self.height), BACKGROUND)
+        d = ImageDraw.Draw(self.background)
+        for lane, shape in lane_shapes.items():
+            extent = np.abs(shape[-1] - shape[0])
+            scale = self.sy if extent[0] >= extent[1] else self.sx
+            w = max(2, int(round(LANE_WIDTH * scale * 0.9)))
+            d.line([tuple(q) for q in self.px(shape)], fill=JUNCTION if lane.startswith(":") else ROAD, width=w)
+
+    def px(self, p: np.ndarray) -> np.ndarray:
+        p = np.atleast_2d(p)
+        return np.column_stack([10 + (p[:, 0] - self.lo[0]) * self.sx, self.height - 10 - (p[:, 1] - self.lo[1]) * self.sy])
+
+    def draw(self, xy: np.ndarray, speeds: np.ndarray, max_speed: float, lights: dict[str, str] | None = None,
+             autonomous: np.ndarray | None = None, caption: str = "") -> np.ndarray:
+        img = self.background.copy()
+        d = ImageDraw.Draw(img)
+        for lane, ch in (lights or {}).items():
+            shape = self.lane_shapes.get(lane)
+            if shape is None or len(shape) < 2:
+                continue
+            end, before = shape[-1], shape[-2]
+            direction = (end - before) / max(np.linalg.norm(end - before), 1e-9)
+            a, b = self.px(end - 8.0 * direction)[0], self.px(end)[0]
+            d.line([tuple(a), tuple(b)], fill=SIGNAL.get(ch, (0, 0, 0)), width=max(4, int(2 * LANE_WIDTH * self.sx)))
+        r = max(2.0, 2.4 * min(self.sx, self.sy))
+        auto = np.zeros(len(xy), bool) if autonomous is None else autonomous
+        for (x, y), v, av in zip(self.px(xy) if len(xy) else [], speeds, auto):
+            d.ellipse([x - r, y - r, x + r, y + r], fill=speed_colour(v, max_speed),
+                      outline=(30, 60, 230) if av else None, width=2 if av else 0)
+        if caption:
+            d.text((6, 4), caption, fill=(20, 20, 20))
+        return np.asarray(img, dtype=np.uint8)
+
+
 def draw(lane_shapes: dict[str, np.ndarray], xy: np.ndarray, speeds: np.ndarray, max_speed: float,
          lights: dict[str, str] | None = None, autonomous: np.ndarray | None = None, caption: str = "",
          width: int = 720, min_aspect: float = 1 / 5) -> np.ndarray:
@@ -35,40 +81,4 @@ def draw(lane_shapes: dict[str, np.ndarray], xy: np.ndarray, speeds: np.ndarray,
 
     ``lights`` maps a lane id to the signal character (``G``, ``y``, ``r``) of the link it feeds.
     """
-    pts = np.concatenate(list(lane_shapes.values())) if lane_shapes else np.zeros((1, 2))
-    lo, hi = pts.min(0) - 10.0, pts.max(0) + 10.0
-    span = np.maximum(hi - lo, 1.0)
-    sx = (width - 20) / span[0]
-    sy = sx
-    if span[1] * sy < min_aspect * width:
-        sy = min_aspect * width / span[1]
-    height = int(span[1] * sy) + 40
-
-    def px(p: np.ndarray) -> np.ndarray:
-        p = np.atleast_2d(p)
-        return np.column_stack([10 + (p[:, 0] - lo[0]) * sx, height - 10 - (p[:, 1] - lo[1]) * sy])
-
-    img = Image.new("RGB", (width, height), BACKGROUND)
-    d = ImageDraw.Draw(img)
-    for lane, shape in lane_shapes.items():
-        extent = np.abs(shape[-1] - shape[0])
-        scale = sy if extent[0] >= extent[1] else sx
-        w = max(2, int(round(LANE_WIDTH * scale * 0.9)))
-        colour = JUNCTION if lane.startswith(":") else ROAD
-        d.line([tuple(q) for q in px(shape)], fill=colour, width=w)
-    for lane, ch in (lights or {}).items():
-        shape = lane_shapes.get(lane)
-        if shape is None or len(shape) < 2:
-            continue
-        end, before = shape[-1], shape[-2]
-        direction = (end - before) / max(np.linalg.norm(end - before), 1e-9)
-        a, b = px(end - 4.0 * direction)[0], px(end)[0]
-        d.line([tuple(a), tuple(b)], fill=SIGNAL.get(ch, (0, 0, 0)), width=max(3, int(LANE_WIDTH * sx)))
-    r = max(2.0, 2.4 * min(sx, sy))
-    auto = np.zeros(len(xy), bool) if autonomous is None else autonomous
-    for (x, y), v, av in zip(px(xy) if len(xy) else [], speeds, auto):
-        box = [x - r, y - r, x + r, y + r]
-        d.ellipse(box, fill=speed_colour(v, max_speed), outline=(30, 60, 230) if av else None, width=2 if av else 0)
-    if caption:
-        d.text((6, 4), caption, fill=(20, 20, 20))
-    return np.asarray(img, dtype=np.uint8)
+    return Canvas(lane_shapes, width, min_aspect).draw(xy, speeds, max_speed, lights, autonomous, caption)
