@@ -126,6 +126,8 @@ TASKS: dict[str, TaskSpec] = {
     "Bottleneck": TaskSpec("Bottleneck", "spacerl/Bottleneck-v0", TABLE1["Bottleneck"],
                            env="spacerl.envs.traffic.bottleneck:BottleneckEnv",
                            max_envs=25, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException")),
+    "CarRacing": TaskSpec("CarRacing", "spacerl/CarRacing-v0", TABLE1["CarRacing"],
+                          env="spacerl.envs.car_racing:CarRacingEnv", max_envs=16),
 }
 
 

@@ -436,12 +436,13 @@ class ScoreText:
         rect = surf.get_rect()
         rect.center = (60, int(SRC_H - SRC_H * 2.5 / 40.0))
         img = pygame.surfarray.array3d(surf).transpose(1, 0, 2).astype(np.float64)  # h × w × 3
-        full = np.zeros((SRC_H - BAR_TOP, SRC_W, 3))
         x0, y0 = rect.x, rect.y
         xa, xb = max(0, x0), min(SRC_W, x0 + w)
         ya, yb = max(BAR_TOP, y0), min(SRC_H, y0 + h)
-        full[ya - BAR_TOP:yb - BAR_TOP, xa:xb] = img[ya - y0:yb - y0, xa - x0:xb - x0]
-        contrib = np.einsum("iy,yxc,jx->ijc", _WY_BAR, full, _WX)
+        part = img[ya - y0:yb - y0, xa - x0:xb - x0]  # the visible part of the text
+        wy = _WY_BAR[:, ya - BAR_TOP:yb - BAR_TOP]
+        wx = _WX[:, xa:xb]
+        contrib = np.stack([wy @ part[:, :, c] @ wx.T for c in range(3)], axis=-1)
         return np.ascontiguousarray(contrib), (xa, xb - 1, ya, yb - 1)
 
 
