@@ -54,6 +54,10 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--num-envs", type=positive_int,
                    help="environment copies stepped together (default: as many as the batch needs, "
                         "at most 1000 for the point tasks and 16 for other environments)")
+    p.add_argument("--env-workers", type=positive_int, metavar="N",
+                   help="step a Gymnasium environment's copies in N worker processes (default: in this process; "
+                        "the SUMO tasks: one process per copy; native batched tasks take none)")
+    p.add_argument("--device", help="torch device of the networks: cpu (the default), cuda or cuda:N")
     p.add_argument("--checkpoint-every", type=positive_int, metavar="N",
                    help="write the checkpoint every N updates (default 1; the last update always); "
                         "a resumed run repeats the updates after the last checkpoint")
@@ -162,7 +166,7 @@ RESERVED_SETTINGS = {"task": "--task", "algo": "--algo", "baseline": "--baseline
 #: train options → TrainConfig fields.
 OPTION_SETTINGS = (("batch_size", "batch_size"), ("seed", "seed"), ("projection", "projection"),
                    ("order", "space_order"), ("hd0", "hd0"), ("h_c", "h_c"), ("num_envs", "num_envs"),
-                   ("checkpoint_every", "checkpoint_every"))
+                   ("checkpoint_every", "checkpoint_every"), ("env_workers", "env_workers"), ("device", "device"))
 
 
 def _type_name(annotation) -> str:
@@ -250,7 +254,7 @@ def cmd_train(args) -> int:
     if args.resume:
         given = [name for name in ("task", "algo", "baseline", "batch_size", "seed", "projection", "order",
                                    "fixed_hd", "hd0", "h_c", "allow_negative_h_c", "num_envs", "checkpoint_every",
-                                   "config", "out") if getattr(args, name) is not None]
+                                   "env_workers", "device", "config", "out") if getattr(args, name) is not None]
         if given or settings:
             raise SpaceRLError(f"--resume continues a run with its own configuration; only --updates, --no-progress "
                                f"and --no-tensorboard may be given "

@@ -111,3 +111,20 @@ def test_training_with_env_workers_gives_the_same_rows(tmp_path):
         return [line.rsplit(",", 3)[0] for line in (run_dir / "progress.csv").read_text().splitlines()]
 
     assert rows(1) == rows(2)
+
+
+def test_cli_env_workers_and_device_reach_the_config(tmp_path):
+    import json
+
+    from spacerl.cli import main
+
+    env_id = "spacerl_test/Walk-v0"
+    if env_id not in gym.registry:
+        gym.register(id=env_id, entry_point=Walk, max_episode_steps=8, disable_env_checker=True)
+    out = tmp_path / "run"
+    assert main(["train", "--task", env_id, "--algo", "trpo", "--updates", "1", "--batch-size", "80", "--h-c", "1",
+                 "--env-workers", "2", "--device", "cpu", "--no-progress", "--out", str(out)]) == 0
+    cfg = json.loads((out / "config.json").read_text())["config"]
+    assert cfg["env_workers"] == 2 and cfg["device"] == "cpu"
+    assert main(["train", "--task", "PointCircle", "--algo", "trpo", "--updates", "1", "--env-workers", "2",
+                 "--no-progress", "--out", str(tmp_path / "pc")]) == 2  # a native batched task takes no workers
