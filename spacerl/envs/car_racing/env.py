@@ -72,7 +72,7 @@ class CarRacingEnv(CarRacing):
 
     def __init__(self, render_mode: str | None = None, action_mode: str = "gaussian", renderer: str = "fast",
                  step_penalty: float = 1.0, lap_complete_percent: float = 0.95, end_rule: str = "fraction",
-                 supersample: int = 4, domain_randomize: bool = False, verbose: bool = False):
+                 supersample: int = 3, supersample_zoom: int = 6, domain_randomize: bool = False, verbose: bool = False):
         if action_mode not in ACTION_MODES:
             raise ValueError(f"action_mode must be one of {ACTION_MODES}, got {action_mode!r}")
         if renderer not in RENDERERS:
@@ -91,7 +91,7 @@ class CarRacingEnv(CarRacing):
         self.end_rule = end_rule
         if action_mode == "discrete":
             self.action_space = spaces.Discrete(len(ACTIONS))
-        self._fast = fast.Renderer(supersample) if renderer == "fast" else None
+        self._fast = fast.Renderer(supersample, supersample_zoom) if renderer == "fast" else None
         self._picture: fast.TrackPicture | None = None
         self._car_arrays = None
 

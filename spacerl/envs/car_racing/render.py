@@ -147,10 +147,8 @@ def _fill(canvas, px, py, n, idx, grow, kx, ky):
 
 
 @nb.njit(cache=True)
-def _draw_poly(canvas, palette, n_palette, wx, wy, n, cos_a, sin_a, zoom, tx, ty, r, g, b, grow, kx, ky, cull):
+def _draw_poly(canvas, palette, n_palette, wx, wy, n, cos_a, sin_a, zoom, tx, ty, r, g, b, grow, kx, ky, cull, px, py):
     """Transform world vertices as Gymnasium does (rotate, zoom, translate, truncate), then fill."""
-    px = np.empty(MAX_VERTS)
-    py = np.empty(MAX_VERTS)
     for k in range(n):
         x = wx[k] * cos_a - wy[k] * sin_a
         y = wx[k] * sin_a + wy[k] * cos_a
@@ -174,24 +172,29 @@ def _draw_poly(canvas, palette, n_palette, wx, wy, n, cos_a, sin_a, zoom, tx, ty
 
 
 @nb.njit(cache=True)
-def _downsample(canvas, palette, out, kx, ky):
+def _downsample(canvas, words, palette, out, kx, ky):
+    """Each output pixel: the mean of its kx × ky samples, as smoothscale's truncations round it.
+
+    ``words`` is the canvas seen as uint32 (kx a multiple of 4): a pixel whose words are all one
+    repeated byte is uniform and takes its colour directly; the others sum their samples.
+    """
     rows = canvas.shape[0] // ky
+    wpp = kx // 4  # words per pixel per sample row
     inv = 1.0 / (kx * ky)
     for i in range(rows):
         for j in range(OUT):
-            first = canvas[i * ky, j * kx]
-            uniform = True
-            for a in range(ky):
-                for c in range(kx):
-                    if canvas[i * ky + a, j * kx + c] != first:
-                        uniform = False
-                        break
-                if not uniform:
-                    break
-            if uniform:
-                out[i, j, 0] = max(palette[first, 0] - 2, 0)
-                out[i, j, 1] = max(palette[first, 1] - 2, 0)
-                out[i, j, 2] = max(palette[first, 2] - 2, 0)
+            w0 = words[i * ky, j * wpp]
+            same = (w0 & 0xFF) * 0x01010101 == w0
+            if same:
+                for a in range(ky):
+                    for c in range(wpp):
+                        if words[i * ky + a, j * wpp + c] != w0:
+                            same = False
+            if same:
+                f = w0 & 0xFF
+                out[i, j, 0] = max(palette[f, 0] - 2, 0)
+                out[i, j, 1] = max(palette[f, 1] - 2, 0)
+                out[i, j, 2] = max(palette[f, 2] - 2, 0)
                 continue
             s0 = 0
             s1 = 0
@@ -306,12 +309,11 @@ def _wheel_stripe(phase, cs, sn, wx0, wy0, out_x, out_y):
 
 
 @nb.njit(cache=True)
-def _render_one(out, canvas, palette, n_palette,
-                poly_x, poly_y, poly_n, poly_rgb, poly_aa,
+def _render_one(out, canvas, words, palette, n_palette,
+                poly_x, poly_y, poly_n, poly_rgb, poly_aa, poly_c,
                 car_x, car_y, car_n, car_body,
                 bodies, phases, zoom, angle, cx, cy,
                 rects, n_rects, text_contrib, kx, ky, grow_aa, grow_plain):
-    canvas[:, :] = 0
     palette[0, 0] = 0
     palette[0, 1] = 0
     palette[0, 2] = 0
@@ -323,10 +325,34 @@ def _render_one(out, canvas, palette, n_palette,
     sy = -cy * zoom
     tx = SRC_W / 2 + (sx * cos_a - sy * sin_a)
     ty = SRC_H / 4 + (sx * sin_a + sy * cos_a)
-    for p in range(poly_n.shape[0]):
+    # the background field (polygon 0) usually covers the whole scene: then start from its colour
+    covered = True
+    for X, Y in ((-2.0, SRC_H - BAR_TOP - 2.0), (SRC_W + 2.0, SRC_H - BAR_TOP - 2.0), (-2.0, SRC_H + 2.0),
+                 (SRC_W + 2.0, SRC_H + 2.0)):
+        u = (X - tx) / zoom
+        v = (Y - ty) / zoom
+        wx_ = u * cos_a + v * sin_a  # rotate back by -angle
+        wy_ = -u * sin_a + v * cos_a
+        if not (poly_x[0, 2] + 1.0 < wx_ < poly_x[0, 0] - 1.0 and poly_y[0, 1] + 1.0 < wy_ < poly_y[0, 0] - 1.0):
+            covered = False
+    first = 0
+    if covered:
+        canvas[:, :] = _palette_index(palette, n_palette, poly_rgb[0, 0], poly_rgb[0, 1], poly_rgb[0, 2])
+        first = 1
+    else:
+        canvas[:, :] = 0
+    px = np.empty(MAX_VERTS)
+    py = np.empty(MAX_VERTS)
+    view = 800.0 / zoom + 1.0  # world radius around the car that the surface can show
+    for p in range(first, poly_n.shape[0]):
+        dx = poly_c[p, 0] - cx
+        dy = poly_c[p, 1] - cy
+        reach = view + poly_c[p, 2]
+        if dx * dx + dy * dy > reach * reach:
+            continue
         grow = grow_aa if poly_aa[p] else grow_plain
         _draw_poly(canvas, palette, n_palette, poly_x[p], poly_y[p], poly_n[p], cos_a, sin_a, zoom, tx, ty,
-                   poly_rgb[p, 0], poly_rgb[p, 1], poly_rgb[p, 2], grow, kx, ky, p > 0)
+                   poly_rgb[p, 0], poly_rgb[p, 1], poly_rgb[p, 2], grow, kx, ky, p > 0, px, py)
     # the car: for each body in Gymnasium's drawlist (4 wheels, then the hull) its fixtures
     wx = np.empty(MAX_VERTS)
     wy = np.empty(MAX_VERTS)
@@ -346,24 +372,24 @@ def _render_one(out, canvas, palette, n_palette,
             r, g, b = WHEEL_RGB
         else:
             r, g, b = HULL_RGB
-        _draw_poly(canvas, palette, n_palette, wx, wy, n, cos_a, sin_a, zoom, tx, ty, r, g, b, grow_plain, kx, ky, True)
+        _draw_poly(canvas, palette, n_palette, wx, wy, n, cos_a, sin_a, zoom, tx, ty, r, g, b, grow_plain, kx, ky, True, px, py)
         if bi < 4 and _wheel_stripe(phases[bi], cs, sn, bx, by, sx_, sy_):
             r, g, b = WHEEL_WHITE_RGB
             _draw_poly(canvas, palette, n_palette, sx_, sy_, 4, cos_a, sin_a, zoom, tx, ty, r, g, b, grow_plain,
-                       kx, ky, True)
-    _downsample(canvas, palette, out, kx, ky)
+                       kx, ky, True, px, py)
+    _downsample(canvas, words, palette, out, kx, ky)
     _bar(out, rects, n_rects, text_contrib)
 
 
 @nb.njit(cache=True, parallel=True)
-def _render_many(out, canvases, palettes, n_palettes, poly_x, poly_y, poly_n, poly_rgb, poly_aa, poly_off,
+def _render_many(out, canvases, words, palettes, n_palettes, poly_x, poly_y, poly_n, poly_rgb, poly_aa, poly_c, poly_off,
                  car_x, car_y, car_n, car_body, bodies, phases, cams, rects, n_rects, text_contrib, kx, ky,
                  grow_aa, grow_plain):
     for e in nb.prange(out.shape[0]):
         a = poly_off[e]
         b = poly_off[e + 1]
-        _render_one(out[e], canvases[e], palettes[e], n_palettes[e],
-                    poly_x[a:b], poly_y[a:b], poly_n[a:b], poly_rgb[a:b], poly_aa[a:b],
+        _render_one(out[e], canvases[e], words[e], palettes[e], n_palettes[e],
+                    poly_x[a:b], poly_y[a:b], poly_n[a:b], poly_rgb[a:b], poly_aa[a:b], poly_c[a:b],
                     car_x, car_y, car_n, car_body, bodies[e], phases[e], cams[e, 0], cams[e, 1], cams[e, 2], cams[e, 3],
                     rects[e], n_rects[e], text_contrib[e], kx, ky, grow_aa, grow_plain)
 
@@ -535,6 +561,12 @@ class TrackPicture:
         self.rgb[1:len(_STATIC)] = [int(c) for c in grass_color]
         self.n_static = len(_STATIC)
         self.aa = np.ones(n, dtype=np.bool_)
+        # centre and radius (world) of each polygon, to skip those out of view
+        self.c = np.zeros((n, 3))
+        for k in range(n):
+            m = self.n[k]
+            cx, cy = self.x[k, :m].mean(), self.y[k, :m].mean()
+            self.c[k] = cx, cy, np.hypot(self.x[k, :m] - cx, self.y[k, :m] - cy).max()
         self.colors = np.array([np.asarray(c, dtype=np.float64) for _, c in road_poly]).reshape(-1, 3)
 
     def current_rgb(self) -> np.ndarray:
@@ -543,13 +575,26 @@ class TrackPicture:
 
 
 class Renderer:
-    """Scratch buffers and cached text for drawing ``state_pixels`` frames at ``supersample``²."""
+    """Scratch buffers and cached text for drawing ``state_pixels`` frames.
 
-    def __init__(self, supersample: int = 4):
-        if supersample < 1 or supersample > 16:
-            raise ValueError(f"supersample must be between 1 and 16, got {supersample}")
+    ``supersample``: samples per output pixel along each axis once the camera has zoomed in;
+    ``supersample_zoom``: the same during Gymnasium's zoom-in of the first second (t < 1), whose
+    small, many polygons need more samples to stay as close.
+    """
+
+    def __init__(self, supersample: int = 3, supersample_zoom: int = 6):
+        for k in (supersample, supersample_zoom):
+            if not 1 <= k <= 16:
+                raise ValueError(f"supersample must be between 1 and 16, got {k}")
         self.k = int(supersample)
-        self.canvas = np.zeros((SCENE_ROWS * self.k, OUT * self.k), dtype=np.uint8)
+        self.k_zoom = int(supersample_zoom)
+        # kx: the smallest multiple of 4 at least k (the canvas is read four samples at a time)
+        self.kx = 4 * -(-self.k // 4)
+        self.kx_zoom = 4 * -(-self.k_zoom // 4)
+        self.canvas = np.zeros((SCENE_ROWS * self.k, OUT * self.kx), dtype=np.uint8)
+        self.canvas_zoom = np.zeros((SCENE_ROWS * self.k_zoom, OUT * self.kx_zoom), dtype=np.uint8)
+        self.words = self.canvas.view(np.uint32)
+        self.words_zoom = self.canvas_zoom.view(np.uint32)
         self.palette = np.zeros((255, 3), dtype=np.int64)
         self.n_palette = np.zeros(1, dtype=np.int64)
         self.text = ScoreText()
@@ -568,7 +613,7 @@ class Renderer:
         p = hull.position
         bodies[4] = (p[0], p[1], hull.angle)
         zoom = 0.1 * 6.0 * max(1 - env.t, 0) + 2.7 * 6.0 * min(env.t, 1)
-        cam = (zoom, -hull.angle, p[0], p[1])
+        cam = (zoom, -hull.angle, p[0], p[1], env.t)
         contrib, text_rect = self.text(env.reward)
         rects, n_rects = bar_rects(car, text_rect)
         return bodies, phases, cam, rects, n_rects, contrib
@@ -578,8 +623,13 @@ class Renderer:
             out = np.empty((OUT, OUT, 3), dtype=np.uint8)
         bodies, phases, cam, rects, n_rects, contrib = self.frame_arrays(env)
         cx, cy, cn, cb = car_arrays
-        _render_one(out, self.canvas, self.palette, self.n_palette,
-                    picture.x, picture.y, picture.n, picture.current_rgb(), picture.aa,
+        zoom_in = cam[4] < 1.0
+        if zoom_in:
+            canvas, words, kx, ky = self.canvas_zoom, self.words_zoom, self.kx_zoom, self.k_zoom
+        else:
+            canvas, words, kx, ky = self.canvas, self.words, self.kx, self.k
+        _render_one(out, canvas, words, self.palette, self.n_palette,
+                    picture.x, picture.y, picture.n, picture.current_rgb(), picture.aa, picture.c,
                     cx, cy, cn, cb, bodies, phases, cam[0], cam[1], cam[2], cam[3],
-                    rects, n_rects, contrib, self.k, self.k, self.grow_aa, self.grow_plain)
+                    rects, n_rects, contrib, kx, ky, self.grow_aa, self.grow_plain)
         return out
