@@ -415,3 +415,40 @@ def test_pictures_show_roads_vehicles_and_lights():
     img = env.render()
     env.close()
     assert img.shape[1] == 720 and img.shape[0] >= 720 / 5
+
+
+# --- the shipped heuristic baselines ------------------------------------------------------------
+
+def _mean(task: str, kind: str, obs: np.ndarray) -> np.ndarray:
+    import torch
+
+    from spacerl.baselines import load_baseline
+
+    baseline = load_baseline(f"builtin:{kind}", task)
+    with torch.no_grad():
+        return baseline.distribution(torch.as_tensor(obs, dtype=torch.float32)).mode().numpy()
+
+
+@pytest.mark.parametrize("kind,green", [("cost", 4), ("near", 4), ("reward", 5)])
+def test_grid_baselines_are_fixed_time_cycles(kind, green):
+    obs = np.zeros((12, 156))
+    for t in range(12):
+        obs[t, 144:148] = [t, t + 1, max(t - 1, 0), t]  # seconds since each light's last change
+    mean = _mean("Grid", kind, obs)
+    want = np.where(obs[:, 144:148] >= green, 1.0, -1.0)
+    assert np.all(np.sign(mean) == want)
+    assert np.all(np.abs(mean) > 1.5)  # saturated: the switch decision is clear
+
+
+@pytest.mark.parametrize("kind", ["cost", "reward", "near"])
+def test_bottleneck_baselines_hold_an_av_speed_limit(kind):
+    from spacerl.baselines import load_baseline
+
+    info = load_baseline(f"builtin:{kind}", "Bottleneck").info
+    v_lim = float(info["rule"].split("limit ")[1].split(" m/s")[0])
+    obs = np.zeros((2, 141))
+    obs[0, 105:140] = (v_lim + 2) / 50  # every AV faster than the limit: slow down
+    obs[1, 105:140] = (v_lim - 2) / 50  # slower: speed up
+    mean = _mean("Bottleneck", kind, obs)
+    assert np.all(mean[0] < -1.5) and np.all(mean[1] > 1.5)
+    assert info["algo"] == "heuristic" and np.isfinite(info["J_R"]) and np.isfinite(info["J_C"])
