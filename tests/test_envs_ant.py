@@ -389,6 +389,24 @@ def test_a_diverged_state_is_a_fall(backend, tmp_path, monkeypatch):
     assert not robots.fallen().any()
 
 
+@pytest.mark.skipif(not batch_available(), reason="mujoco.batch is not installed")
+def test_a_simulation_error_is_a_fall():
+    """A MuJoCo error in some copies of the batch (they keep their state) ends their episodes."""
+    from mujoco.batch import SimulationError
+
+    robots = AntRobots(3, backend="batch")
+    batch = robots._sims._b
+
+    class Failing:
+        def step(self):
+            batch.step()
+            raise SimulationError(np.array([2]), "mju_error in copy 2")
+
+    robots._sims._b = Failing()
+    robots.step(np.zeros((3, 8)))
+    np.testing.assert_array_equal(robots.fallen(), [False, False, True])
+
+
 def test_bad_actions_are_clear_errors():
     robots = AntRobots(2)
     robots.reset(np.arange(2), np.zeros((2, 29)))
@@ -733,3 +751,30 @@ def test_ant_render_rgb_array(env_cls):
     else:
         assert ((r > 150) & (g < 80) & (b < 80)).any()  # the x = ±1 cost boundaries
     env.close()
+
+
+# ---------------------------------------------------------------- shipped baselines
+
+
+@pytest.mark.parametrize("task, dim", [("AntCircle", 32), ("AntGather", 52)])
+@pytest.mark.parametrize("kind", ["cost", "reward", "near"])
+def test_shipped_ant_baselines(task, dim, kind):
+    import torch
+
+    from spacerl.baselines import load_baseline
+
+    baseline = load_baseline(f"builtin:{kind}", task)
+    info = baseline.info
+    assert info["task"] == task and info["kind"] == kind
+    assert info["algo"] == {"cost": "pcpo", "reward": "trpo", "near": "pcpo"}[kind]
+    assert math.isfinite(info["J_R"]) and info["J_C"] >= 0.0
+    assert info["command"].startswith(f"spacerl baseline train --task {task} --kind {kind} ")
+    policy = baseline.policy
+    assert policy.obs_dim == dim and policy.spec["act_dim"] == 8
+    env = (AntCircleVecEnv if task == "AntCircle" else AntGatherVecEnv)(2)
+    baseline.check_spaces(env.observation_space, env.action_space)
+    obs = env.reset([0, 1])
+    dist = baseline.distribution(torch.as_tensor(obs, dtype=torch.float32))
+    actions = dist.sample(torch.Generator().manual_seed(0)).numpy()
+    assert actions.shape == (2, 8) and np.isfinite(actions).all()
+    env.step(actions)
