@@ -9,8 +9,8 @@ same picture directly at 96×96:
   four hull parts), the same camera (zoom-in of the first second, the view turned with the car,
   the car at (500, 200) of the unflipped surface), transformed with Gymnasium's arithmetic and
   truncated to whole source pixels as pygame does. Each polygon is filled, in painter's order,
-  on a palette canvas of ``supersample`` × ``supersample`` samples per output pixel placed at
-  the source positions they stand for; pygame's inclusive pixel spans (and, for the
+  on a palette canvas of 4 × 3 samples per output pixel (8 × 6 during the zoom-in, whose
+  polygons are small) placed at the source positions they stand for; pygame's inclusive pixel spans (and, for the
   anti-aliased gfxdraw polygons, their outline) are modelled by widening each polygon's span by
   a fixed part of a source pixel (:data:`GROW_AA`, :data:`GROW_PLAIN`, measured against pygame).
   Each output pixel is the mean of its samples: the box average that ``smoothscale`` computes
@@ -20,9 +20,9 @@ same picture directly at 96×96:
   text (rendered once per string with pygame's own font and cached); the box average of each
   piece is computed in closed form.
 
-:func:`render_state_pixels` draws one frame from arrays (:class:`Frame`); the environment
-(:mod:`spacerl.envs.car_racing.env`) gathers those arrays from its Box2D state.
-:func:`render_batch` draws many environments' frames in one call.
+:class:`Renderer` draws one environment's frame: it reads the car's Box2D state, the bar's
+values and the score, and calls the compiled :func:`_render_one`, which takes only arrays (the
+track's polygons from :class:`TrackPicture`, whose tile colours the environment shares).
 """
 
 from __future__ import annotations
@@ -379,19 +379,6 @@ def _render_one(out, canvas, words, palette, n_palette,
                        kx, ky, True, px, py)
     _downsample(canvas, words, palette, out, kx, ky)
     _bar(out, rects, n_rects, text_contrib)
-
-
-@nb.njit(cache=True, parallel=True)
-def _render_many(out, canvases, words, palettes, n_palettes, poly_x, poly_y, poly_n, poly_rgb, poly_aa, poly_c, poly_off,
-                 car_x, car_y, car_n, car_body, bodies, phases, cams, rects, n_rects, text_contrib, kx, ky,
-                 grow_aa, grow_plain):
-    for e in nb.prange(out.shape[0]):
-        a = poly_off[e]
-        b = poly_off[e + 1]
-        _render_one(out[e], canvases[e], words[e], palettes[e], n_palettes[e],
-                    poly_x[a:b], poly_y[a:b], poly_n[a:b], poly_rgb[a:b], poly_aa[a:b], poly_c[a:b],
-                    car_x, car_y, car_n, car_body, bodies[e], phases[e], cams[e, 0], cams[e, 1], cams[e, 2], cams[e, 3],
-                    rects[e], n_rects[e], text_contrib[e], kx, ky, grow_aa, grow_plain)
 
 
 # ---------------------------------------------------------------------------------------------
