@@ -122,10 +122,10 @@ TASKS: dict[str, TaskSpec] = {
                           vec_env="spacerl.envs.ant:AntGatherVecEnv", env="spacerl.envs.ant:AntGatherEnv",
                           max_envs=1000),
     "Grid": TaskSpec("Grid", "spacerl/Grid-v0", TABLE1["Grid"], env="spacerl.envs.traffic.grid:GridEnv",
-                     max_envs=25, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException")),
+                     max_envs=5, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException")),
     "Bottleneck": TaskSpec("Bottleneck", "spacerl/Bottleneck-v0", TABLE1["Bottleneck"],
                            env="spacerl.envs.traffic.bottleneck:BottleneckEnv",
-                           max_envs=25, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException")),
+                           max_envs=5, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException")),
     "CarRacing": TaskSpec("CarRacing", "spacerl/CarRacing-v0", TABLE1["CarRacing"],
                           env="spacerl.envs.car_racing:CarRacingEnv", max_envs=16),
 }
