@@ -1,16 +1,17 @@
 """CarRacing: steps/s of Gymnasium's CarRacing-v3 and of spacerl/CarRacing-v0 side by side, and the
 equivalence of the fast ``state_pixels`` renderer with Gymnasium's own pictures.
 
-    python benchmarks/bench_car_racing.py [--steps 300] [--repeats 5] [--episodes 4] [--episode-steps 400]
+    python benchmarks/bench_car_racing.py [--steps 1000] [--repeats 3] [--episodes 4] [--episode-steps 400]
 
 Speed: both environments (through ``gymnasium.make``, with their wrappers) step the same
 actions from the same seeded track in alternation, ``--repeats`` runs of ``--steps`` steps each
-after a warm-up; the best run of each counts (the machine may be shared). The ratio is also
-given for the renderer alone (the same state drawn by both).
+from a reset (1000: a whole episode, its zoom-in included) after a warm-up; the best run of
+each counts (the machine may be shared). The ratio is also given for the renderer alone (the same state drawn by both).
 
 Equivalence: ``--episodes`` seeded episodes of ``--episode-steps`` steps with ``step_penalty=0.1``
-(so that the score text is Gymnasium's), driven by a random policy that holds full gas, steers
-hard in bursts (grass, hard turns) and brakes; every ``--every``-th frame (the first 50, the
+(so that the score text is Gymnasium's); even episodes are driven by a random policy that holds
+full gas, steers hard in bursts (grass, spins) and brakes, odd ones by a track follower that
+brakes before sharp turns (hard turns and their kerbs); every ``--every``-th frame (the first 50, the
 zoom-in, all of them) is drawn by both renderers from the same state: mean |Δ| over all values
 and the share of values off by more than 16 grey levels, overall and for the worst frame.
 """
@@ -18,6 +19,7 @@ and the share of values off by more than 16 grey levels, overall and for the wor
 from __future__ import annotations
 
 import argparse
+import math
 import time
 
 import gymnasium as gym
@@ -39,6 +41,28 @@ def driver(rng: np.random.Generator):
         gas = 1.0 if rng.random() < 0.75 else 0.0
         brake = 0.2 if rng.random() < 0.12 else 0.0
         return np.array([state["steer"], gas, brake], dtype=np.float32)
+
+    return act
+
+
+def follower(env):
+    """A slow track follower from the true car state: steers toward the centre line 4 points ahead,
+    brakes before sharp turns (drives along the kerbs of hard turns)."""
+    track = np.array([(x, y) for _, _, x, y in env.track])
+
+    def act(t: int) -> np.ndarray:
+        p = np.array(env.car.hull.position)
+        i = int(np.argmin(((track - p) ** 2).sum(1)))
+        tgt = track[(i + 4) % len(track)]
+        ang = env.car.hull.angle
+        fwd = np.array([-math.sin(ang), math.cos(ang)])
+        d = tgt - p
+        err = math.atan2(fwd[0] * d[1] - fwd[1] * d[0], fwd @ d)  # > 0: the target is to the left
+        ahead = track[(i + 12) % len(track)] - tgt
+        turn = abs(math.atan2(d[0] * ahead[1] - d[1] * ahead[0], d @ ahead))
+        speed = float(np.hypot(*env.car.hull.linearVelocity))
+        brake = 0.2 if (turn > 0.5 and speed > 30) else 0.0
+        return np.array([-np.clip(3 * err, -1, 1), 0.0 if brake or speed > 45 else 1.0, brake])
 
     return act
 
@@ -86,7 +110,7 @@ def bench_equivalence(episodes: int, episode_steps: int, every: int, seed0: int 
     for ep in range(episodes):
         env = CarRacingEnv(step_penalty=0.1, supersample=supersample)
         env.reset(seed=seed0 + ep)
-        act = driver(np.random.default_rng(seed0 + ep))
+        act = driver(np.random.default_rng(seed0 + ep)) if ep % 2 == 0 else follower(env)
         for t in range(episode_steps):
             if t < 50 or t % every == 0:
                 d = np.abs(env.fast_state_pixels().astype(np.int16) - env.gymnasium_state_pixels().astype(np.int16))
@@ -103,8 +127,8 @@ def bench_equivalence(episodes: int, episode_steps: int, every: int, seed0: int 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=300)
-    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--steps", type=int, default=1000, help="steps per timed run (1000: a whole episode)")
+    ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--episodes", type=int, default=4)
     ap.add_argument("--episode-steps", type=int, default=400)
     ap.add_argument("--every", type=int, default=5, help="after the first 50 frames, compare every N-th")

@@ -9,8 +9,8 @@ same picture directly at 96×96:
   four hull parts), the same camera (zoom-in of the first second, the view turned with the car,
   the car at (500, 200) of the unflipped surface), transformed with Gymnasium's arithmetic and
   truncated to whole source pixels as pygame does. Each polygon is filled, in painter's order,
-  on a palette canvas of 4 × 3 samples per output pixel (8 × 6 during the zoom-in, whose
-  polygons are small) placed at the source positions they stand for; pygame's inclusive pixel spans (and, for the
+  on a palette canvas of 4 × 3 samples per output pixel (8 × 6 for the first 10 frames of the
+  zoom-in, whose polygons are tiny) placed at the source positions they stand for; pygame's inclusive pixel spans (and, for the
   anti-aliased gfxdraw polygons, their outline) are modelled by widening each polygon's span by
   a fixed part of a source pixel (:data:`GROW_AA`, :data:`GROW_PLAIN`, measured against pygame).
   Each output pixel is the mean of its samples: the box average that ``smoothscale`` computes
@@ -53,6 +53,11 @@ WHEEL_RGB = (0, 0, 0)
 WHEEL_WHITE_RGB = (77, 77, 77)
 
 MAX_VERTS = 8
+
+#: frames with t below this (the first 10 of the zoom-in, when the whole track is a few pixels
+#: wide) are drawn with ``supersample_zoom``; from t = 0.2 on 4 × 3 samples stay within 0.2 grey
+#: levels of Gymnasium per frame (measured)
+ZOOM_SUPERSAMPLE_T = 0.2
 
 #: pygame's smoothscale truncates in both of its passes: a box mean m comes out as
 #: floor(m - 1.5) (a uniform v as v - 2), measured on its SSE2 backend
@@ -565,8 +570,8 @@ class Renderer:
     """Scratch buffers and cached text for drawing ``state_pixels`` frames.
 
     ``supersample``: samples per output pixel along each axis once the camera has zoomed in;
-    ``supersample_zoom``: the same during Gymnasium's zoom-in of the first second (t < 1), whose
-    small, many polygons need more samples to stay as close.
+    ``supersample_zoom``: the same for the first frames of Gymnasium's zoom-in (t <
+    :data:`ZOOM_SUPERSAMPLE_T`), whose tiny, many polygons need more samples to stay as close.
     """
 
     def __init__(self, supersample: int = 3, supersample_zoom: int = 6):
@@ -610,7 +615,7 @@ class Renderer:
             out = np.empty((OUT, OUT, 3), dtype=np.uint8)
         bodies, phases, cam, rects, n_rects, contrib = self.frame_arrays(env)
         cx, cy, cn, cb = car_arrays
-        zoom_in = cam[4] < 1.0
+        zoom_in = cam[4] < ZOOM_SUPERSAMPLE_T
         if zoom_in:
             canvas, words, kx, ky = self.canvas_zoom, self.words_zoom, self.kx_zoom, self.k_zoom
         else:
