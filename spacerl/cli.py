@@ -28,13 +28,16 @@ NO_BASELINE = tuple(a for a in ALGORITHMS if a not in NEEDS_BASELINE)
 
 
 def _add_training_options(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--task", help="PointCircle (the default), PointGather, or a Gymnasium id reporting info['cost']")
+    from spacerl.tasks import TASKS
+
+    p.add_argument("--task", help=f"{', '.join(TASKS)} (default PointCircle), or a Gymnasium id reporting "
+                                  "info['cost']")
     p.add_argument("--algo", choices=ALGORITHMS, metavar="ALGO",
                    help=f"the algorithm, one of {', '.join(ALGORITHMS)} (default: space); "
                         f"{', '.join(NEEDS_BASELINE)} need --baseline, {', '.join(NO_BASELINE)} do not")
     p.add_argument("--baseline", action="append", metavar="B",
                    help=f"required by {', '.join(NEEDS_BASELINE)} (the default algorithm space included): "
-                        "builtin:cost|reward|near (shipped for the point tasks, see 'spacerl baseline list'), "
+                        "builtin:cost|reward|near (shipped for every task, see 'spacerl baseline list'), "
                         "a policy file, a run directory, or none; repeat (or separate by commas) for several "
                         "baselines: the nearest is used")
     p.add_argument("--updates", type=positive_int, help="policy updates in all (default: Table 1)")
@@ -53,7 +56,8 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
                    help="accept a negative --h-c (for environments whose costs can be negative)")
     p.add_argument("--num-envs", type=positive_int,
                    help="environment copies stepped together (default: as many as the batch needs, "
-                        "at most 1000 for the point tasks and 16 for other environments)")
+                        "at most the task's preferred number: 1000 for the MuJoCo tasks, fewer for the others, 16 "
+                        "for a Gymnasium environment)")
     p.add_argument("--env-workers", type=positive_int, metavar="N",
                    help="step a Gymnasium environment's copies in N worker processes (default: in this process; "
                         "the SUMO tasks: one process per copy; native batched tasks take none)")

@@ -9,10 +9,16 @@ the episode statistics).
 
 Observations are stored in their own dtype (pixels stay uint8), and the state an episode
 ended in is kept only where one ended (and at the batch's last step), not for every step.
+
+The policy calls of sampling are small (one batch of observations per step) and run on one
+torch thread: several threads there cost more in synchronisation than they save, and on a
+busy machine they wait for each other (measured: 24–40 ms instead of 0.6 ms per call on the
+ant tasks with two threads on a loaded 2-core machine).
 """
 
 from __future__ import annotations
 
+import contextlib
 import math
 import time
 from dataclasses import dataclass
@@ -95,6 +101,19 @@ def batch_generator(seed: int, update: int, stream: int) -> torch.Generator:
     return torch.Generator().manual_seed(int(state[0]) << 32 | int(state[1]))
 
 
+@contextlib.contextmanager
+def torch_threads(n: int):
+    """Run the block with ``n`` torch threads, then restore the previous number."""
+    old = torch.get_num_threads()
+    if old != n:
+        torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        if old != n:
+            torch.set_num_threads(old)
+
+
 class Sampler:
     """Collects batches of ``num_envs × n_steps`` samples from a :class:`VecEnv`."""
 
@@ -112,7 +131,7 @@ class Sampler:
         rewards, costs = np.empty((T, N)), np.empty((T, N))
         terminated, truncated = np.empty((T, N), dtype=bool), np.empty((T, N), dtype=bool)
         finals, final_index = [], []
-        with torch.no_grad():
+        with torch.no_grad(), torch_threads(1):
             for t in range(T):
                 obs_buf[t] = obs
                 # sampled on the CPU from the run's generator, whatever the policy's device

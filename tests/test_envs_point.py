@@ -440,6 +440,9 @@ def test_vector_env_interface():
     env.reset([1, 2, 3])
     with pytest.raises(ValueError, match="gather.*shape"):
         env.step(np.zeros((3, 3)))
+    with pytest.raises(ValueError, match="shape"):  # 6 values, but not (3, 2): never reinterpreted
+        env.step(np.zeros((2, 3)))
+    env.step(np.zeros(6))  # the same values flattened are fine
     with pytest.raises(ValueError, match="non-finite"):
         env.step(np.array([[0.0, 0.0], [np.nan, 0.0], [0.0, 0.0]]))
     obs = env.reset([1, 2, 3])

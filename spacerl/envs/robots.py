@@ -82,13 +82,14 @@ class Robots:
     def clip_actions(self, actions: np.ndarray, what: str = "the task") -> np.ndarray:
         """Actions as a float64 ``(num_envs, act_dim)`` array clipped to the bounds.
 
-        A wrong shape or a non-finite value is a :class:`ValueError` naming ``what``: it would
-        otherwise corrupt the simulation silently.
+        Accepted: ``(num_envs, act_dim)``, or the same flattened. A wrong shape or a non-finite
+        value is a :class:`ValueError` naming ``what``: it would otherwise corrupt the
+        simulation silently.
         """
         a = np.asarray(actions, dtype=np.float64)
         n, k = self.num_envs, self.act_dim
         if a.shape != (n, k):
-            if a.size != n * k:
+            if a.shape != (n * k,):
                 raise ValueError(f"{what}: expected actions of shape ({n}, {k}), got {a.shape}")
             a = a.reshape(n, k)
         if not np.isfinite(a).all():

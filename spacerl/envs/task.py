@@ -255,7 +255,10 @@ class RobotTaskEnv(gym.Env):
 
     def step(self, action):
         action = np.asarray(action, dtype=np.float64).reshape(1, -1)
-        reward, cost, terminated = self.task.step(action)
+        try:
+            reward, cost, terminated = self.task.step(action)
+        except ValueError as exc:  # a bad action, before the simulation moved
+            raise ValueError(f"{type(self).__name__}: {exc}") from None
         obs = self.task.observe()[0]
         return obs, float(reward[0]), bool(terminated[0]), False, {"cost": float(cost[0])}
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shlex
+import sys
 from pathlib import Path
 
 from spacerl import cli_args
@@ -24,14 +25,21 @@ def add_experiment_parser(sub) -> None:
     p.add_argument("--executor", choices=("local", "ray"), default="local")
     p.add_argument("--ray-address", help="an existing Ray cluster (default: start a local Ray)")
     p.add_argument("--workers", type=cli_args.positive_int, help="parallel runs (default: one per core)")
+    p.add_argument("--retries", type=cli_args.non_negative_int, default=2, metavar="N",
+                   help="times a run whose worker process died is resumed from its checkpoint (default 2); a run "
+                        "that raises an error is not retried")
     p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
 
 
 def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, budget: str = "quick",
                    updates: int | None = None, batch_size: int | None = None, executor: str = "local",
                    ray_address: str | None = None, workers: int | None = None, command: str = "",
-                   first_seed: int = 0) -> dict:
-    """Run experiment ``name`` (or ``"all"``) and write its outputs; returns {name: written paths}."""
+                   first_seed: int = 0, retries: int = 2, results: list | None = None) -> dict:
+    """Run experiment ``name`` (or ``"all"``) and write its outputs; returns {name: written paths}.
+
+    ``results``, if given, receives one dict per run (its status, and error and log path for a
+    failed run; see :func:`spacerl.experiments.runner.sweep_summary`).
+    """
     from spacerl.experiments.report import write_outputs
     from spacerl.experiments.runner import run_local, run_ray
 
@@ -46,9 +54,11 @@ def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, bud
     out.mkdir(parents=True, exist_ok=True)
     desc = f"{name}: runs"
     if executor == "ray":
-        run_ray(unique, out, address=ray_address, workers=workers, desc=desc)
+        done = run_ray(unique, out, address=ray_address, workers=workers, desc=desc, retries=retries)
     else:
-        run_local(unique, out, workers=workers, desc=desc)
+        done = run_local(unique, out, workers=workers, desc=desc, retries=retries)
+    if results is not None:
+        results.extend(done)
     return {n: write_outputs(n, specs, out, command) for n, specs in grids.items()}
 
 
@@ -82,11 +92,19 @@ def cmd_experiment(args) -> int:
             print(f"{s.run_id}: {s.label}, {s.updates} updates of {s.settings['batch_size']:,} samples")
         print(f"{len(specs)} runs")
         return 0
+    from spacerl.experiments.runner import sweep_summary
+
     command = command_line(args)
+    results: list[dict] = []
     written = run_experiment(args.name, tasks, args.seeds, args.out, args.budget, args.updates, args.batch_size,
                              args.executor, args.ray_address, args.workers, command=command,
-                             first_seed=args.first_seed)
+                             first_seed=args.first_seed, retries=args.retries, results=results)
     for paths in written.values():
         for p in paths:
             print(f"wrote {p}")
-    return 0
+    text, ok = sweep_summary(results)
+    print(text, file=sys.stdout if ok else sys.stderr)
+    if not ok:
+        print("error: some runs failed (see their logs); re-running the same command resumes the sweep",
+              file=sys.stderr)
+    return 0 if ok else 1

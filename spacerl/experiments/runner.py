@@ -5,6 +5,13 @@ an interrupted one continues from its checkpoint, so the same command can be rep
 a crash or on more machines; a lock file next to each run directory keeps two workers from
 running the same run at once. With Ray, the output directory must be visible to every node
 (a shared filesystem); each run is one Ray task.
+
+**A sweep survives its runs.** A worker process that dies (the OOM killer, SIGKILL, a crashing
+simulator) is replaced and its run resumed from its last checkpoint, up to ``retries`` times
+per run; a run that raises an error is not retried (it would fail again): it is recorded with
+its error and the path of its log, and the rest of the sweep goes on. Each run's stdout and
+stderr go to ``run.log`` in its run directory. :func:`sweep_summary` says at the end what ran,
+what was resumed or retried and what failed.
 """
 
 from __future__ import annotations
@@ -95,9 +102,46 @@ class RunLock:
             pass
 
 
+LOG = "run.log"
+
+
+class _LogTo:
+    """Send this process's stdout and stderr (Python's and the C level's) to a file, appending."""
+
+    def __init__(self, path: Path):
+        self.path = path
+
+    def __enter__(self):
+        import sys
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        self.file = open(self.path, "a", buffering=1)
+        self.saved = [os.dup(1), os.dup(2)]
+        os.dup2(self.file.fileno(), 1)
+        os.dup2(self.file.fileno(), 2)
+        return self.file
+
+    def __exit__(self, *exc):
+        import sys
+
+        sys.stdout.flush()
+        sys.stderr.flush()
+        for fd, saved in zip((1, 2), self.saved):
+            os.dup2(saved, fd)
+            os.close(saved)
+        self.file.close()
+
+
 def execute_run(spec: dict, out_dir: str, torch_threads: int = 1) -> dict:
-    """Run (or resume, or skip) one run; the unit of work sent to a pool worker or a Ray task."""
+    """Run (or resume, or skip) one run; the unit of work sent to a pool worker or a Ray task.
+
+    Returns ``{"run_id", "status", "seconds"}`` with status ``skipped``, ``busy``, ``ran``,
+    ``resumed`` or ``failed`` (then also ``error`` and ``log``): an error inside the run is
+    reported, not raised, so that it never takes the sweep down.
+    """
     import shutil
+    import traceback
 
     import spacerl
     from spacerl.experiments.grids import RunSpec
@@ -109,6 +153,7 @@ def execute_run(spec: dict, out_dir: str, torch_threads: int = 1) -> dict:
     lock = RunLock(run_dir)
     if not lock.acquire():
         return {"run_id": spec_obj.run_id, "status": "busy", "seconds": 0.0}
+    log = run_dir / LOG
     try:
         status = run_status(run_dir, spec_obj.updates)  # again, now that the run is ours
         start = time.time()
@@ -116,13 +161,23 @@ def execute_run(spec: dict, out_dir: str, torch_threads: int = 1) -> dict:
             return {"run_id": spec_obj.run_id, "status": "skipped", "seconds": 0.0}
         if status == "new" and run_dir.exists():
             shutil.rmtree(run_dir)  # started but never checkpointed: nothing to keep
+        run_dir.mkdir(parents=True, exist_ok=True)
         settings = spec_obj.train_settings()
         updates = settings.pop("updates")
-        if status == "partial":
-            spacerl.train(run_dir=run_dir, resume=True, updates=updates, progress=False, on_update=lock.refresh)
-        else:
-            spacerl.train(spec_obj.task, run_dir=run_dir, updates=updates, progress=False,
-                          torch_threads=torch_threads, on_update=lock.refresh, **settings)
+        with _LogTo(log) as f:
+            print(f"--- {time.strftime('%Y-%m-%d %H:%M:%S')} pid {os.getpid()}: "
+                  f"{'resuming' if status == 'partial' else 'starting'} {spec_obj.run_id}", file=f)
+            try:
+                if status == "partial":
+                    spacerl.train(run_dir=run_dir, resume=True, updates=updates, progress=False,
+                                  on_update=lock.refresh)
+                else:
+                    spacerl.train(spec_obj.task, run_dir=run_dir, updates=updates, progress=False,
+                                  torch_threads=torch_threads, on_update=lock.refresh, **settings)
+            except Exception as exc:  # recorded, not raised: the sweep goes on
+                traceback.print_exc(file=f)
+                return {"run_id": spec_obj.run_id, "status": "failed", "seconds": time.time() - start,
+                        "error": f"{type(exc).__name__}: {exc}".splitlines()[0], "log": str(log)}
         return {"run_id": spec_obj.run_id, "status": "resumed" if status == "partial" else "ran",
                 "seconds": time.time() - start}
     finally:
@@ -155,30 +210,80 @@ def _finished(result: dict, results: list, bar, on_done) -> None:
 
 
 def run_local(specs: Sequence[RunSpec], out_dir: Path, workers: int | None = None,
-              on_done: Callable[[dict], None] | None = None, desc: str = "runs") -> list[dict]:
-    """Every run on a pool of ``workers`` processes (default: one per core)."""
+              on_done: Callable[[dict], None] | None = None, desc: str = "runs", retries: int = 2) -> list[dict]:
+    """Every run on a pool of ``workers`` processes (default: one per core).
+
+    When a worker dies, the pool is replaced and every run it broke is submitted again (it
+    resumes from its checkpoint), at most ``retries`` times per run; a run lost more often
+    is recorded as failed. Results carry ``retries`` (how often the run was resubmitted).
+    """
     import multiprocessing as mp
+    from concurrent.futures.process import BrokenProcessPool
 
     todo, results = _pending(specs, out_dir)
     workers = workers or os.cpu_count() or 1
     threads = threads_per_run(workers)
+    tries = {s.run_id: 0 for s in todo}
     bar = _progress(len(specs), len(results), desc)
     try:
-        if todo:
+        while todo:
+            broken: list[RunSpec] = []
             with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=mp.get_context("spawn")) as pool:
-                pending = {pool.submit(execute_run, asdict(s), str(out_dir), threads) for s in todo}
+                pending = {pool.submit(execute_run, asdict(s), str(out_dir), threads): s for s in todo}
                 while pending:
-                    finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                    finished, _ = wait(pending, return_when=FIRST_COMPLETED)
                     for fut in finished:
-                        _finished(fut.result(), results, bar, on_done)
+                        spec = pending.pop(fut)
+                        try:
+                            result = fut.result()
+                        except BrokenProcessPool:
+                            broken.append(spec)
+                            continue
+                        result["retries"] = tries[spec.run_id]
+                        _finished(result, results, bar, on_done)
+            todo = []
+            for spec in broken:  # the pool lost a worker: every run it broke goes again
+                tries[spec.run_id] += 1
+                if tries[spec.run_id] > retries:
+                    result = {"run_id": spec.run_id, "status": "failed", "seconds": 0.0, "retries": retries,
+                              "error": f"its worker process died {retries + 1} times",
+                              "log": str(out_dir / RUNS / spec.run_id / LOG)}
+                    _finished(result, results, bar, on_done)
+                else:
+                    todo.append(spec)
+            if broken:
+                import sys
+
+                bar.write(f"warning: a worker process died; {len(todo)} run(s) resubmitted (they resume from their "
+                          "checkpoints)", file=sys.stderr)
     finally:
         bar.close()
     return results
 
 
+def sweep_summary(results: Sequence[dict]) -> tuple[str, bool]:
+    """A few lines on what a sweep did, and whether every run ended well."""
+    by = {}
+    for r in results:
+        by.setdefault(r["status"], []).append(r)
+    counts = ", ".join(f"{len(by[k])} {k}" for k in ("ran", "resumed", "skipped", "busy", "failed") if k in by)
+    retried = [r for r in results if r.get("retries")]
+    lines = [f"{len(results)} runs: {counts}" + (f"; {len(retried)} retried after a lost worker" if retried else "")]
+    for r in by.get("busy", []):
+        lines.append(f"  busy (another worker holds its lock): {r['run_id']}")
+    for r in by.get("failed", []):
+        lines.append(f"  FAILED {r['run_id']}: {r.get('error', '?')} (log: {r.get('log', '-')})")
+    return "\n".join(lines), not by.get("failed")
+
+
 def run_ray(specs: Sequence[RunSpec], out_dir: Path, address: str | None = None, workers: int | None = None,
-            on_done: Callable[[dict], None] | None = None, desc: str = "runs") -> list[dict]:
-    """Every run as a Ray task, on a local Ray instance or the cluster at ``address``."""
+            on_done: Callable[[dict], None] | None = None, desc: str = "runs", retries: int = 2) -> list[dict]:
+    """Every run as a Ray task, on a local Ray instance or the cluster at ``address``.
+
+    A task whose worker or node is lost is retried by Ray (``max_retries=retries``) and resumes
+    from its checkpoint on the shared filesystem; a run that still cannot finish is recorded as
+    failed, as are runs whose training raised (those are not retried).
+    """
     try:
         import ray
     except ImportError:
@@ -192,14 +297,22 @@ def run_ray(specs: Sequence[RunSpec], out_dir: Path, address: str | None = None,
             ray.init(include_dashboard=False, log_to_driver=False, **kwargs)
         except (ConnectionError, RuntimeError, ValueError) as exc:
             raise SpaceRLError(f"cannot start or reach Ray{' at ' + address if address else ''}: {exc}") from None
-    remote = ray.remote(num_cpus=1)(execute_run)
+    remote = ray.remote(num_cpus=1, max_retries=retries, retry_exceptions=False)(execute_run)
     bar = _progress(len(specs), len(results), desc)
     try:
-        pending = [remote.remote(asdict(s), str(out_dir.resolve())) for s in todo]
+        refs = {remote.remote(asdict(s), str(out_dir.resolve())): s for s in todo}
+        pending = list(refs)
         while pending:
             finished, pending = ray.wait(pending, num_returns=1)
             for ref in finished:
-                _finished(ray.get(ref), results, bar, on_done)
+                spec = refs[ref]
+                try:
+                    result = ray.get(ref)
+                except ray.exceptions.RayError as exc:  # lost more often than Ray retries
+                    result = {"run_id": spec.run_id, "status": "failed", "seconds": 0.0,
+                              "error": f"{type(exc).__name__} after {retries} retries: {str(exc).splitlines()[0]}",
+                              "log": str(out_dir / RUNS / spec.run_id / LOG)}
+                _finished(result, results, bar, on_done)
     finally:
         bar.close()
         if started_here:
