@@ -12,17 +12,7 @@ from safetensors.torch import save_file
 
 from spacerl.cli import main
 from spacerl.io import read_csv
-
-SMALL = ["--batch-size", "1000", "--no-progress"]
-
-
-def run(capsys, *args):
-    try:
-        rc = main([str(a) for a in args])
-    except SystemExit as exc:  # argparse
-        rc = exc.code
-    out = capsys.readouterr()
-    return rc, out.out, out.err
+from tests.cli_helpers import SMALL, run
 
 
 def assert_clean_error(rc, err, *words):

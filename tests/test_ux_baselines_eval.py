@@ -4,25 +4,7 @@ before the evaluation, the policy named in shape errors, bench tables with a hea
 import textwrap
 
 from spacerl.cli import main
-
-SMALL = ["--batch-size", "1000", "--no-progress"]
-
-
-def run(capsys, *args):
-    try:
-        rc = main([str(a) for a in args])
-    except SystemExit as exc:  # argparse
-        rc = exc.code
-    out = capsys.readouterr()
-    return rc, out.out, out.err
-
-
-def one_error(rc, err):
-    assert rc == 2, err
-    lines = [ln for ln in err.strip().splitlines() if ln]
-    assert len(lines) == 1 and lines[0].startswith("error:") and "Traceback" not in err, err
-    return lines[0]
-
+from tests.cli_helpers import SMALL, one_error, run
 
 # --- item 3: shipped baselines can be inspected ------------------------------------------------
 

@@ -9,24 +9,7 @@ import pytest
 
 from spacerl.cli import build_parser, main
 from spacerl.io import read_csv
-
-SMALL = ["--batch-size", "1000", "--no-progress"]
-
-
-def run(capsys, *args):
-    try:
-        rc = main([str(a) for a in args])
-    except SystemExit as exc:  # argparse
-        rc = exc.code
-    out = capsys.readouterr()
-    return rc, out.out, out.err
-
-
-def one_error(rc, err):
-    assert rc == 2, err
-    lines = [ln for ln in err.strip().splitlines() if ln]
-    assert len(lines) == 1 and lines[0].startswith("error:") and "Traceback" not in err, err
-    return lines[0]
+from tests.cli_helpers import SMALL, one_error, run
 
 
 @pytest.fixture(scope="module")
@@ -151,7 +134,7 @@ def test_help_texts():
             if action.option_strings and action.dest != "help":
                 assert action.help, (command, action.option_strings)
     train = " ".join(help_of("train").split())
-    assert "PointCircle (the default)" in train and "at most 1000 for the point tasks" in train
+    assert "(default PointCircle)" in train and "1000 for the MuJoCo tasks" in train
     for flag in ("--list-settings", "--config", "--no-tensorboard", "--checkpoint-every"):
         assert flag in train
 
