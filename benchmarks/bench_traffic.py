@@ -3,7 +3,8 @@
 Three measurements, each printed as one line (``--out FILE`` appends them as markdown):
 
 * ``sim``: libsumo simulation steps per second of each network alone (``simulationStep``
-  only, the tasks' traffic, no observation, one process), from an empty network;
+  only, the tasks' traffic, no observation, no control, one process), in whole episodes from
+  an empty network;
 * ``vec``: the environment's steps per second through :class:`SubprocVecEnv` with one copy
   per worker, 1 and 2 workers (uniform random actions, automatic resets included), and at
   the task's default of 25 copies;
@@ -38,15 +39,21 @@ def load() -> str:
 
 
 def bench_sim(name: str, steps: int) -> float:
-    """simulationStep calls per second of the task's network and traffic (nothing else)."""
-    env = TASKS[name](warmup=0) if name == "Bottleneck" else TASKS[name]()
-    env.reset(seed=0)
-    start = time.perf_counter()
-    for _ in range(steps):
-        env.sim.simulationStep()
-    rate = steps / (time.perf_counter() - start)
+    """simulationStep calls per second of the task's network and traffic, nothing else: whole
+    episodes (the horizon, plus the bottleneck's warm-up) from an empty network, reset by
+    ``load()`` (included), no control."""
+    env = TASKS[name]()
+    per_episode = env.horizon + getattr(env, "warmup", 0)
+    done, elapsed, seed = 0, 0.0, 0
+    while done < steps:
+        start = time.perf_counter()
+        env._load(seed)
+        for _ in range(min(per_episode, steps - done)):
+            env.sim.simulationStep()
+        elapsed += time.perf_counter() - start
+        done, seed = done + min(per_episode, steps - done), seed + 1
     env.close()
-    return rate
+    return done / elapsed
 
 
 def bench_vec(name: str, copies: int, workers: int, steps: int) -> float:

@@ -5,6 +5,7 @@ the bottleneck's own slow-vehicle timers, seeding, worker crashes, bad set-ups a
 from __future__ import annotations
 
 import functools
+import json
 import math
 import os
 import signal
@@ -452,3 +453,12 @@ def test_bottleneck_baselines_hold_an_av_speed_limit(kind):
     mean = _mean("Bottleneck", kind, obs)
     assert np.all(mean[0] < -1.5) and np.all(mean[1] > 1.5)
     assert info["algo"] == "heuristic" and np.isfinite(info["J_R"]) and np.isfinite(info["J_C"])
+
+
+def test_space_trains_on_grid_with_table1_settings_in_worker_processes(tmp_path):
+    result = spacerl.train("Grid", algo="space", baseline="builtin:cost", run_dir=tmp_path / "run", updates=2,
+                           batch_size=800, progress=False, verbose=False, tensorboard=False)
+    cfg = json.loads((tmp_path / "run" / "config.json").read_text())["config"]
+    assert cfg["critic"] == "linear" and cfg["projection"] == "l2" and list(cfg["policy_hidden"]) == [16, 16]
+    assert [r["update"] for r in result.rows] == [1, 2]
+    assert all(r["episodes"] == 2 and np.isfinite(r["cost"]) and np.isfinite(r["divergence"]) for r in result.rows)
