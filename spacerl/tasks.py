@@ -29,6 +29,10 @@ def _load(path: str):
     return getattr(importlib.import_module(module), name)
 
 
+#: the most worker processes a one-process-per-copy task starts by default (each holds a simulator)
+MAX_PROCESSES = 128
+
+
 @dataclass(frozen=True)
 class TaskSpec:
     """Everything the library knows about one task, in one place.
@@ -90,6 +94,10 @@ class TaskSpec:
         else:
             fn = functools.partial(gym.make, self.env_id, **kwargs)
         if workers is None and self.one_per_process:
+            if num_envs > MAX_PROCESSES:
+                raise SpaceRLError(f"task {self.name} steps each copy in its own process (one simulator per process): "
+                                   f"{num_envs} copies would start {num_envs} processes; use at most {MAX_PROCESSES} "
+                                   "at once (e.g. fewer evaluation episodes)")
             workers = num_envs
         try:
             if workers:

@@ -462,3 +462,10 @@ def test_space_trains_on_grid_with_table1_settings_in_worker_processes(tmp_path)
     assert cfg["critic"] == "linear" and cfg["projection"] == "l2" and list(cfg["policy_hidden"]) == [16, 16]
     assert [r["update"] for r in result.rows] == [1, 2]
     assert all(r["episodes"] == 2 and np.isfinite(r["cost"]) and np.isfinite(r["divergence"]) for r in result.rows)
+
+
+def test_too_many_processes_is_one_clear_error():
+    from spacerl.tasks import MAX_PROCESSES
+
+    with pytest.raises(SpaceRLError, match="own process.*at most"):
+        TASKS["Grid"].make_vec(MAX_PROCESSES + 1)
