@@ -455,13 +455,23 @@ def test_bottleneck_baselines_hold_an_av_speed_limit(kind):
     assert info["algo"] == "heuristic" and np.isfinite(info["J_R"]) and np.isfinite(info["J_C"])
 
 
-def test_space_trains_on_grid_with_table1_settings_in_worker_processes(tmp_path):
-    result = spacerl.train("Grid", algo="space", baseline="builtin:cost", run_dir=tmp_path / "run", updates=2,
-                           batch_size=800, progress=False, verbose=False, tensorboard=False)
-    cfg = json.loads((tmp_path / "run" / "config.json").read_text())["config"]
+def test_space_trains_on_grid_with_table1_settings_in_worker_processes_and_resumes_exactly(tmp_path):
+    kw = dict(algo="space", baseline="builtin:near", batch_size=800, progress=False, verbose=False, tensorboard=False)
+    result = spacerl.train("Grid", run_dir=tmp_path / "full", updates=3, **kw)
+    cfg = json.loads((tmp_path / "full" / "config.json").read_text())["config"]
     assert cfg["critic"] == "linear" and cfg["projection"] == "l2" and list(cfg["policy_hidden"]) == [16, 16]
-    assert [r["update"] for r in result.rows] == [1, 2]
+    assert [r["update"] for r in result.rows] == [1, 2, 3]
     assert all(r["episodes"] == 2 and np.isfinite(r["cost"]) and np.isfinite(r["divergence"]) for r in result.rows)
+    spacerl.train("Grid", run_dir=tmp_path / "part", updates=1, **kw)
+    spacerl.train(run_dir=tmp_path / "part", resume=True, updates=3, progress=False, verbose=False)
+
+    def rows(name):
+        lines = (tmp_path / name / "progress.csv").read_text().splitlines()
+        header = lines[0].split(",")
+        keep = [i for i, h in enumerate(header) if not h.endswith("_seconds")]
+        return [[line.split(",")[i] for i in keep] for line in lines]
+
+    assert rows("part") == rows("full")
 
 
 def test_too_many_processes_is_one_clear_error():
