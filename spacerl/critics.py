@@ -22,8 +22,9 @@ from spacerl.policies import ACTIVATIONS, CNN_CHANNELS, CNN_KERNELS, CNN_STRIDES
 class StackedMLPCritic(nn.Module):
     """``n_heads`` independent MLPs obs → scalar, evaluated in one batched pass.
 
-    With ``obs_shape`` an image, each head starts with its own copy of Table 1's convolutions
-    (one grouped convolution computes all heads), so the critics are CNNs of the policy's shape.
+    With ``obs_shape`` an image, each head starts with its own copy of Table 1's convolutions,
+    so the critics are CNNs of the policy's shape. (Separate convolutions: on the CPU one
+    grouped convolution over the three heads measured 2.4× slower.)
     """
 
     def __init__(self, obs_dim: int, hidden=(64, 32), activation="tanh", n_heads=3, obs_shape=None):
@@ -32,11 +33,12 @@ class StackedMLPCritic(nn.Module):
             raise ValueError(f"unknown activation {activation!r}")
         self.spec = dict(kind="mlp", obs_dim=int(obs_dim), hidden=[int(h) for h in hidden], activation=activation,
                          n_heads=int(n_heads))
-        self.trunk = None
+        self.trunks = None
         if obs_shape is not None and is_image_space(obs_shape):
-            self.trunk = ConvTrunk(obs_shape, CNN_CHANNELS, CNN_KERNELS, CNN_STRIDES, activation, groups=n_heads)
+            self.trunks = nn.ModuleList(ConvTrunk(obs_shape, CNN_CHANNELS, CNN_KERNELS, CNN_STRIDES, activation)
+                                        for _ in range(n_heads))
             self.spec.update(kind="cnn", obs_shape=[int(x) for x in obs_shape])
-            obs_dim = self.trunk.n_features
+            obs_dim = self.trunks[0].n_features
         sizes = [obs_dim, *hidden, 1]
         self.weights = nn.ParameterList()
         self.biases = nn.ParameterList()
@@ -53,8 +55,8 @@ class StackedMLPCritic(nn.Module):
 
     def _normalised(self, obs: torch.Tensor) -> torch.Tensor:
         n_heads = len(self.weights[0])
-        if self.trunk is not None:  # (batch, heads · features) → (heads, batch, features)
-            h = self.trunk(obs).reshape(obs.shape[0], n_heads, -1).transpose(0, 1)
+        if self.trunks is not None:  # (heads, batch, features)
+            h = torch.stack([trunk(obs) for trunk in self.trunks])
         else:
             obs = flat_obs(obs)
             h = obs.unsqueeze(0).expand(n_heads, *obs.shape)

@@ -11,7 +11,7 @@ import torch
 from spacerl.checkpoint import load_policy
 from spacerl.errors import SpaceRLError
 from spacerl.policies import Policy
-from spacerl.tasks import make_env, make_vec_env
+from spacerl.tasks import get_task, make_env
 
 
 @dataclass
@@ -102,16 +102,35 @@ def check_video_path(path: str | Path) -> None:
 
 def evaluate(policy: Policy, task, episodes: int, seed: int = 0, gamma: float = 1.0,
              deterministic: bool = False) -> EvalResult:
-    """Run ``episodes`` episodes, one per environment copy, all stepped together."""
-    env = make_vec_env(task, episodes)
-    if env.horizon is None:
-        raise SpaceRLError("evaluation needs an environment with a time limit (max_episode_steps)")
+    """Run ``episodes`` episodes, one per environment copy, stepped together in rounds of at
+    most the task's preferred number of copies (a SUMO task runs one process per copy)."""
+    spec = get_task(task)
+    per_round = max(1, min(episodes, spec.max_envs))
     gen = torch.Generator().manual_seed(seed)
     seeds = [int(s) for s in np.random.SeedSequence([seed, 7]).generate_state(episodes)]
+    parts = []
+    env = None
+    for start in range(0, episodes, per_round):
+        n = min(per_round, episodes - start)
+        if env is None or env.num_envs != n:
+            if env is not None:
+                env.close()
+            env = spec.make_vec(n)
+            if env.horizon is None:
+                env.close()
+                raise SpaceRLError("evaluation needs an environment with a time limit (max_episode_steps)")
+        parts.append(_episodes(policy, env, seeds[start:start + n], gen, gamma, deterministic))
+    env.close()
+    return EvalResult(*(np.concatenate(x) for x in zip(*parts)))
+
+
+def _episodes(policy: Policy, env, seeds, gen: torch.Generator, gamma: float, deterministic: bool):
+    """One episode per copy of ``env``: returns, discounted returns, costs, lengths."""
+    n = env.num_envs
     obs = env.reset(seeds)
-    ret, disc, cost, length = (np.zeros(episodes) for _ in range(4))
-    active = np.ones(episodes, dtype=bool)
-    factor = np.ones(episodes)
+    ret, disc, cost, length = (np.zeros(n) for _ in range(4))
+    active = np.ones(n, dtype=bool)
+    factor = np.ones(n)
     with torch.no_grad():
         while active.any():
             dist = policy.distribution(torch.as_tensor(obs, dtype=torch.float32))
@@ -124,8 +143,7 @@ def evaluate(policy: Policy, task, episodes: int, seed: int = 0, gamma: float = 
             factor *= gamma
             active &= ~(step.terminated | step.truncated)
             obs = step.obs
-    env.close()
-    return EvalResult(ret, disc, cost, length)
+    return ret, disc, cost, length
 
 
 def record_video(policy: Policy, task, path: str | Path, seed: int = 0, deterministic: bool = False) -> int:

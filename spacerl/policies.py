@@ -112,29 +112,25 @@ class ConvTrunk(nn.Module):
     """
 
     def __init__(self, obs_shape: Sequence[int], channels=CNN_CHANNELS, kernels=CNN_KERNELS, strides=CNN_STRIDES,
-                 activation="tanh", groups: int = 1):
+                 activation="tanh"):
         super().__init__()
         h, w, c = (int(x) for x in obs_shape)
-        self.groups = groups
         layers: list[nn.Module] = []
-        n_in = c * groups
+        n_in = c
         for ch, k, st in zip(channels, kernels, strides):
-            conv = nn.Conv2d(n_in, ch * groups, k, st, groups=groups)
+            conv = nn.Conv2d(n_in, ch, k, st)
             nn.init.orthogonal_(conv.weight, gain=nn.init.calculate_gain(activation))
             nn.init.zeros_(conv.bias)
             layers += [conv, ACTIVATIONS[activation]()]
-            n_in = ch * groups
+            n_in = ch
             h, w = (h - k) // st + 1, (w - k) // st + 1
             if h < 1 or w < 1:
                 raise ValueError(f"observations of shape {tuple(obs_shape)} are too small for the CNN")
         self.net = nn.Sequential(*layers)
-        self.n_features = channels[-1] * h * w  # per group
+        self.n_features = channels[-1] * h * w
 
     def forward(self, obs: torch.Tensor) -> torch.Tensor:
-        x = obs.permute(0, 3, 1, 2) * (1.0 / 255.0)
-        if self.groups > 1:
-            x = x.repeat(1, self.groups, 1, 1)
-        return self.net(x).flatten(1)
+        return self.net(obs.permute(0, 3, 1, 2) * (1.0 / 255.0)).flatten(1)
 
 
 class _CNNPolicy(Policy):

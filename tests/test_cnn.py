@@ -94,10 +94,8 @@ def test_cnn_critics_are_independent_heads():
     values = critic(obs)
     assert values.shape == (3, 7)
     # changing head 1's convolution weights changes head 1's values only
-    conv = critic.trunk.net[0]
     with torch.no_grad():
-        per_head = conv.out_channels // 3
-        conv.weight[per_head:2 * per_head] += 1.0
+        critic.trunks[1].net[0].weight += 1.0
     changed = critic(obs)
     assert torch.equal(changed[0], values[0]) and torch.equal(changed[2], values[2])
     assert not torch.allclose(changed[1], values[1])

@@ -128,3 +128,22 @@ def test_cli_env_workers_and_device_reach_the_config(tmp_path):
     assert cfg["env_workers"] == 2 and cfg["device"] == "cpu"
     assert main(["train", "--task", "PointCircle", "--algo", "trpo", "--updates", "1", "--env-workers", "2",
                  "--no-progress", "--out", str(tmp_path / "pc")]) == 2  # a native batched task takes no workers
+
+
+def test_evaluation_runs_in_rounds_of_the_tasks_preferred_copies(monkeypatch):
+    """A task that wants few copies at once (SUMO: a process each) is evaluated in rounds."""
+    from spacerl.config import GENERIC_PRESET
+    from spacerl.evaluate import evaluate
+    from spacerl.policies import GaussianMLPPolicy
+    from spacerl.tasks import TaskSpec
+
+    env_id = "spacerl_test/Walk-v0"
+    if env_id not in gym.registry:
+        gym.register(id=env_id, entry_point=Walk, max_episode_steps=8, disable_env_checker=True)
+    spec = TaskSpec("walk", env_id, GENERIC_PRESET, max_envs=2)
+    sizes = []
+    make_vec = TaskSpec.make_vec
+    monkeypatch.setattr(TaskSpec, "make_vec", lambda self, n, **kw: sizes.append(n) or make_vec(self, n, **kw))
+    res = evaluate(GaussianMLPPolicy(2, 2, hidden=(4,)), spec, 5, seed=3)
+    assert len(res.summary()["return"]) == 2 and sizes == [2, 1]
+    assert res.summary()["episodes"] == 5
