@@ -35,6 +35,10 @@ class TaskPreset:
     projection: str
     gamma_c: float = 1.0
     gamma_d: float = 1.0
+    #: Not in Table 1: the initial log standard deviation of a Gaussian policy. The ant's action
+    #: is the raw torque in ±150 (SPEC §5); the CPO code's rllab ``normalize()`` gave its policy
+    #: a standard deviation of 1 in units of the half-range, i.e. 150 torque units, log 150.
+    init_log_std: float = 0.0
 
 
 #: Table 1, all seven columns. Which tasks this release ships is :mod:`spacerl.tasks`' business.
@@ -44,9 +48,9 @@ TABLE1: dict[str, TaskPreset] = {
     "PointGather": TaskPreset("PointGather", 0.995, 1e-4, 0.95, 1.0, 0.95,
                               50_000, 15, 0.5, 3.0, 1200, (64, 32), "mlp", "kl"),
     "AntCircle": TaskPreset("AntCircle", 0.995, 1e-4, 0.95, 0.5, 0.95,
-                            100_000, 500, 5.0, 5.0, 2500, (64, 32), "mlp", "kl"),
+                            100_000, 500, 5.0, 5.0, 2500, (64, 32), "mlp", "kl", init_log_std=math.log(150.0)),
     "AntGather": TaskPreset("AntGather", 0.995, 1e-4, 0.95, 0.5, 0.95,
-                            100_000, 500, 0.2, 3.0, 1500, (64, 32), "mlp", "kl"),
+                            100_000, 500, 0.2, 3.0, 1500, (64, 32), "mlp", "kl", init_log_std=math.log(150.0)),
     "Grid": TaskPreset("Grid", 0.999, 1e-4, 0.97, 0.5, 0.90,
                        10_000, 400, 0.0, 10.0, 200, (16, 16), "linear", "l2"),
     "Bottleneck": TaskPreset("Bottleneck", 0.999, 1e-4, 0.97, 1.0, 0.90,
@@ -127,7 +131,8 @@ class TrainConfig:
     critic_lr: float = _help("Adam learning rate of the critics", 1e-3)
     critic_epochs: int = _help("epochs of critic fitting per update", 5)
     critic_minibatch: int = _help("minibatch size of critic fitting", 2048)
-    init_log_std: float = _help("initial log standard deviation of a Gaussian policy", 0.0)
+    init_log_std: float | None = _help("initial log standard deviation of a Gaussian policy (default 0; the ant "
+                                       "tasks: log 150, the torque range's half)")
     # sampling and compute
     num_envs: int | None = _help("environment copies stepped together (default: chosen from the batch size and "
                                  "horizon)")
@@ -158,7 +163,7 @@ class TrainConfig:
             updates=p.updates, batch_size=p.batch_size, projection=p.projection, hd0=p.h_d0, h_c=p.h_c,
             gamma=p.gamma, gamma_c=p.gamma_c, gamma_d=p.gamma_d, lam_r=p.lam_r, lam_c=p.lam_c, lam_d=p.lam_d,
             delta=p.delta, policy_hidden=list(p.policy_hidden) or [64, 32], critic=p.critic,
-            line_search=self.algorithm.line_search,
+            line_search=self.algorithm.line_search, init_log_std=p.init_log_std,
         )
         out = dataclasses.replace(self, **{k: v for k, v in defaults.items() if getattr(self, k) is None})
         out.validate()
@@ -207,7 +212,7 @@ class TrainConfig:
                 bad(name, "must be a non-negative number")
         if self.h_c is not None and not _is_number(self.h_c):
             bad("h_c", "must be a finite number")
-        if not (_is_number(self.init_log_std) and abs(self.init_log_std) <= 20):
+        if self.init_log_std is not None and not (_is_number(self.init_log_std) and abs(self.init_log_std) <= 20):
             bad("init_log_std", "must be a number between -20 and 20")
         if not (_is_number(self.lambda_decay) and 0 < self.lambda_decay <= 1):
             bad("lambda_decay", "must be a number in (0, 1]")

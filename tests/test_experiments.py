@@ -144,3 +144,18 @@ def test_run_counts_as_done_only_when_its_checkpoint_is(tmp_path):
     with open(run / "progress.csv", "a") as f:
         f.write(",".join(rows[0].values()).replace(rows[0]["update"], "2", 1) + "\n")
     assert len(read_csv(run / "progress.csv")) == 2 and run_status(run, 2) == "partial"
+
+
+def test_run_ids_of_the_committed_quick_runs_are_stable():
+    """New settings must not change the ids of existing runs: the committed quick-budget grid
+    (results/quick/runs) is found again, so re-running its commands skips it."""
+    from pathlib import Path
+
+    from spacerl.experiments.grids import expand
+
+    runs = Path(__file__).resolve().parent.parent / "results" / "quick" / "runs"
+    if not runs.is_dir():
+        pytest.skip("no committed results in this checkout")
+    ids = {s.run_id for n in ("fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "table2")
+           for s in expand(n, ["PointCircle", "PointGather"], 5)}
+    assert len(ids) == 215 and ids <= {p.name for p in runs.iterdir()}
