@@ -330,12 +330,19 @@ class CrashingGrid(GridEnv):
         self.flag = flag
 
     def step(self, action):
-        if self._t == 7 and os.path.exists(self.flag):
-            os.remove(self.flag)
+        if self._t == 7 and self._claim():
             import libsumo
 
             raise libsumo.FatalTraCIError("connection closed by SUMO")
         return super().step(action)
+
+    def _claim(self) -> bool:
+        """True for exactly one process: the one that removes the flag (both workers reach step 7 at once)."""
+        try:
+            os.remove(self.flag)
+        except FileNotFoundError:
+            return False
+        return True
 
 
 def test_a_sumo_crash_inside_an_episode_restarts_the_worker(tmp_path, capfd):
