@@ -23,6 +23,7 @@ from spacerl.envs.ant import (
     batch_available,
 )
 from spacerl.envs.robots import Robots
+from tests.gl import gl_available
 
 # rllab's init_qpos (SPEC §5): z 0.55, upright, hips 0, ankles bent ±1 rad
 INIT = np.array([0.0, 0.0, 0.55, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0])
@@ -720,21 +721,10 @@ def test_ant_env_bad_actions(env_cls, name):
     np.testing.assert_array_equal(env.unwrapped.task.robots.qpos[0], obs[:15])
 
 
-def _gl_available() -> bool:
-    env = AntCircleEnv(render_mode="rgb_array", width=8, height=8)
-    env.reset(seed=0)
-    try:
-        env.render()
-    except Exception:  # noqa: BLE001 - any failure to get a GL context means: skip
-        return False
-    finally:
-        env.close()
-    return True
-
 
 @pytest.mark.parametrize("env_cls", [AntCircleEnv, AntGatherEnv])
 def test_ant_render_rgb_array(env_cls):
-    if not _gl_available():
+    if not gl_available():
         pytest.skip("no OpenGL context for offscreen rendering (set MUJOCO_GL=egl)")
     env = env_cls(render_mode="rgb_array", width=96, height=96)
     env.reset(seed=0)

@@ -17,6 +17,7 @@ from spacerl.envs.circle import PointCircleEnv, PointCircleVecEnv
 from spacerl.envs.gather import PointGatherEnv, PointGatherVecEnv
 from spacerl.envs.point import POINT_XML
 from spacerl.envs.vector import VecEnv, episode_seed
+from tests.gl import gl_available
 
 DT = 0.02
 
@@ -426,7 +427,7 @@ def test_gymnasium_make_and_check_env():
         assert obs.shape == (dim,) and env.observation_space.contains(obs)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
-            check_env(env.unwrapped, skip_render_check=not _gl_available())
+            check_env(env.unwrapped, skip_render_check=not gl_available())
         env.close()
 
 
@@ -461,21 +462,10 @@ def test_import_is_light():
 # ---------------------------------------------------------------- rendering
 
 
-def _gl_available() -> bool:
-    env = PointCircleEnv(render_mode="rgb_array", width=8, height=8)
-    env.reset(seed=0)
-    try:
-        env.render()
-    except Exception:
-        return False
-    finally:
-        env.close()
-    return True
-
 
 @pytest.mark.parametrize("env_cls", [PointCircleEnv, PointGatherEnv])
 def test_render_rgb_array(env_cls):
-    if not _gl_available():
+    if not gl_available():
         pytest.skip("no OpenGL context for offscreen rendering (set MUJOCO_GL=egl)")
     env = env_cls(render_mode="rgb_array", width=64, height=64)
     env.reset(seed=0)
