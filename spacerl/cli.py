@@ -16,6 +16,7 @@ from spacerl.cli_args import (
     OneLineErrorParser,
     check_output,
     non_negative,
+    non_negative_int,
     number,
     positive_int,
     seed,
@@ -37,7 +38,8 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
                         f"{', '.join(NEEDS_BASELINE)} need --baseline, {', '.join(NO_BASELINE)} do not")
     p.add_argument("--baseline", action="append", metavar="B",
                    help=f"required by {', '.join(NEEDS_BASELINE)} (the default algorithm space included): "
-                        "builtin:cost|reward|near (shipped for every task, see 'spacerl baseline list'), "
+                        "builtin:cost|reward|near (the point, ant and traffic tasks), builtin:demo (CarRacing): "
+                        "see 'spacerl baseline list'; "
                         "a policy file, a run directory, or none; repeat (or separate by commas) for several "
                         "baselines: the nearest is used")
     p.add_argument("--updates", type=positive_int, help="policy updates in all (default: Table 1)")
@@ -105,9 +107,42 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--run-dir", help="keep the training run here (default: a temporary directory)")
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     b = bsub.add_parser("info", help="show what a baseline says about itself (any name --baseline accepts)")
-    b.add_argument("path", metavar="BASELINE", help="builtin:cost|reward|near (with --task), a policy file or a run directory")
+    b.add_argument("path", metavar="BASELINE",
+                   help="builtin:cost|reward|near|demo (with --task), a policy file or a run directory")
     b.add_argument("--task", help="the task of a builtin baseline, e.g. PointCircle")
     bsub.add_parser("list", help="the shipped baselines of each task, with their J_R and J_C")
+    b = bsub.add_parser("from-demos", help="learn a baseline from demonstrations: DDPG (the paper's) or behaviour "
+                                           "cloning (SPEC §5; see docs/demos.md)")
+    b.add_argument("demos", nargs="+", metavar="DIR", help="demonstration directories ('spacerl demo record|script')")
+    b.add_argument("--algo", required=True, choices=("ddpg", "bc"),
+                   help="ddpg: the paper's (actor lr 1e-4, Q lr 1e-3); bc: regression onto the recorded actions")
+    b.add_argument("--updates", type=positive_int, required=True, help="gradient steps")
+    b.add_argument("--out", required=True, help="policy file to write (.safetensors)")
+    b.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
+    b.add_argument("--batch-size", type=positive_int, default=64, help="transitions per gradient step (default 64)")
+    b.add_argument("--std", type=number, default=0.1,
+                   help="standard deviation of the Gaussian π_B around the actor, every action dimension (default 0.1)")
+    b.add_argument("--bc-weight", type=non_negative, default=0.0,
+                   help="ddpg: add this weight times the behaviour-cloning loss to the actor's (default 0, plain DDPG)")
+    b.add_argument("--eval-episodes", type=non_negative_int, default=0,
+                   help="fresh episodes that measure its J_R and J_C, recorded in the file (default 0: none)")
+    b.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    p = sub.add_parser("demo", help="record demonstrations (car-racing): a person at the keys, or a scripted driver")
+    dsub = p.add_subparsers(dest="demo_command", required=True, parser_class=OneLineErrorParser)
+    d = dsub.add_parser("record", help="drive with the arrow keys in a window (↑ gas, ↓ brake, ←/→ steer; "
+                                       "Enter restarts, Esc ends); every step is saved as you go")
+    d.add_argument("--task", default="CarRacing", help="the task (default CarRacing)")
+    d.add_argument("--out", required=True, help="new demonstration directory")
+    d.add_argument("--seed", type=seed, help="seed of the first track (default: drawn, and recorded)")
+    d.add_argument("--fps", type=non_negative_int, default=50, help="frames (steps) per second (default 50)")
+    d.add_argument("--scale", type=number, default=1.0, help="window size, times 600×400 (default 1)")
+    d = dsub.add_parser("script", help="a scripted driver (true car state, centre line, brakes before sharp turns)")
+    d.add_argument("--task", default="CarRacing", help="the task (default CarRacing)")
+    d.add_argument("--episodes", type=positive_int, required=True, help="episodes to drive")
+    d.add_argument("--out", required=True, help="new demonstration directory")
+    d.add_argument("--seed", type=seed, default=0, help="seed of the first episode; the next count up (default 0)")
+    d.add_argument("--no-progress", action="store_true", help="no progress bar")
 
     p = sub.add_parser("plot", help="learning curves of runs (mean ± std over seeds)",
                        description="Runs with the same configuration but for the seed are one curve (the mean "
@@ -341,6 +376,8 @@ def cmd_baseline(args) -> int:
         for k, v in sorted(info.items()):
             print(f"  {k}: {v}")
         return 0
+    if args.baseline_command == "from-demos":
+        return _baseline_from_demos(args)
     from spacerl.baseline_training import train_baseline
 
     check_output(args.out, "baseline file", is_dir=False)
@@ -352,6 +389,52 @@ def cmd_baseline(args) -> int:
                           run_dir=args.run_dir)
     print(f"wrote {args.out}: {info['kind']} baseline for {info['task']}, J_R {info['J_R']:.4g} ± {info['J_R_std']:.3g}, "
           f"J_C {info['J_C']:.4g} ± {info['J_C_std']:.3g} over {info['eval_episodes']} episodes (h_C = {info['h_c']})")
+    return 0
+
+
+def _baseline_from_demos(args) -> int:
+    from spacerl.demos.offline import train_from_demos
+
+    check_output(args.out, "baseline file", is_dir=False)
+    info = train_from_demos(args.demos, args.algo, args.updates, args.out, seed=args.seed, batch_size=args.batch_size,
+                            std=args.std, eval_episodes=args.eval_episodes, progress=not args.no_progress,
+                            bc_weight=args.bc_weight, command=_command(args.argv))
+    line = (f"wrote {args.out}: {args.algo} baseline for {info['task']} from {info['demo_steps']} "
+            f"{info['demo_source']} steps ({info['updates']} updates, {info['train_seconds']:.0f} s)")
+    if "J_R" in info:
+        line += (f", J_R {info['J_R']:.4g} ± {info['J_R_std']:.3g}, J_C {info['J_C']:.4g} ± {info['J_C_std']:.3g} "
+                 f"over {info['eval_episodes']} episodes (h_C = {info['h_c']})")
+    print(line)
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from spacerl.tasks import task_name
+
+    if task_name(args.task) != "CarRacing":
+        from spacerl.tasks import env_id
+
+        env_id(args.task)  # an unknown task is the first thing to say
+        raise SpaceRLError(f"demonstrations are recorded for CarRacing only, not {args.task}")
+    check_output(args.out, "demonstration directory", is_dir=True)
+    if args.demo_command == "record":
+        from spacerl.demos.recorder import record_human
+
+        if not args.scale > 0:
+            raise SpaceRLError(f"--scale must be positive, got {args.scale}")
+        res = record_human(args.out, task=args.task, seed=args.seed, fps=args.fps, scale=args.scale)
+        print(f"wrote {args.out}: {res['steps']} steps in {res['episodes']} episodes (human)")
+        return 0
+    import numpy as np
+
+    from spacerl.demos.scripted import record_scripted
+
+    res = record_scripted(args.out, args.episodes, seed=args.seed, task=args.task, progress=not args.no_progress)
+    eps = res["episodes"]
+    ret, cost = np.array([e["return"] for e in eps]), np.array([e["cost"] for e in eps])
+    tiles = np.mean([e["tiles"] / e["of"] for e in eps])
+    print(f"wrote {args.out}: {res['steps']} steps in {len(eps)} episodes (scripted): return {ret.mean():.4g} ± "
+          f"{ret.std():.3g}, cost {cost.mean():.4g} ± {cost.std():.3g}, {100 * tiles:.0f} % of the tiles visited")
     return 0
 
 
@@ -439,7 +522,8 @@ def cmd_bench(args) -> int:
     return 0
 
 
-COMMANDS = {"train": cmd_train, "baseline": cmd_baseline, "plot": cmd_plot, "eval": cmd_eval, "bench": cmd_bench}
+COMMANDS = {"train": cmd_train, "baseline": cmd_baseline, "plot": cmd_plot, "eval": cmd_eval, "bench": cmd_bench,
+            "demo": cmd_demo}
 
 
 def main(argv=None) -> int:
