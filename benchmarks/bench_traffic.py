@@ -10,7 +10,8 @@ Three measurements, each printed as one line (``--out FILE`` appends them as mar
   the task's default of 25 copies;
 * ``user``: a user's environment, Gymnasium's Hopper-v5 with a velocity cost
   (``info['cost'] = 1[x velocity > 1]``), trained through ``spacerl.train(factory,
-  env_workers=N)`` for a few TRPO updates: sampling seconds per update with 1 and 2 workers.
+  env_workers=N)`` for a few TRPO updates: sampling seconds per update with 1 and 2 workers,
+  the policy acting in this process (``sampling=parent``) or in the workers (``sampling=workers``).
 
 Usage: ``python benchmarks/bench_traffic.py [--only sim,vec,user] [--steps 2000] [--out FILE]``.
 Seconds per SPACE update are measured with ``spacerl bench`` (see docs/benchmarks.md).
@@ -87,13 +88,15 @@ def hopper() -> gym.Env:
     return VelocityCost(gym.make("Hopper-v5"))
 
 
-def bench_user(workers: int, batch: int, updates: int) -> float:
-    """Mean sampling seconds per update of TRPO on the Hopper factory (the first update left out)."""
+def bench_user(workers: int, batch: int, updates: int, sampling: str = "parent") -> float:
+    """Mean sampling seconds per update of TRPO on the Hopper factory (the first update left out),
+    with the policy acting in this process (``parent``) or in the workers (``workers``)."""
     import spacerl
 
     with tempfile.TemporaryDirectory() as tmp:
         result = spacerl.train(hopper, algo="trpo", run_dir=os.path.join(tmp, "run"), updates=updates, batch_size=batch,
-                               env_workers=workers, num_envs=16, progress=False, verbose=False, tensorboard=False)
+                               env_workers=workers, sampling=sampling, num_envs=16, progress=False,
+                               verbose=False, tensorboard=False)
     rows = result.rows[1:] if len(result.rows) > 1 else result.rows
     return float(np.mean([float(r["sample_seconds"]) for r in rows]))
 
@@ -118,11 +121,12 @@ def main() -> None:
                 rate = bench_vec(name, copies, workers, args.steps)
                 lines.append(f"vec {name}: {copies} copies in {workers} worker(s): {rate:,.0f} env steps/s")
     if "user" in only:
-        secs = {w: bench_user(w, args.user_batch, args.user_updates) for w in (1, 2)}
-        for w, s in secs.items():
-            lines.append(f"user Hopper-v5 (velocity cost), 16 copies, env_workers={w}: {s:.2f} s sampling per "
-                         f"{args.user_batch:,} samples ({args.user_batch / s:,.0f} steps/s)")
-        lines.append(f"user speed-up of 2 workers over 1: {secs[1] / secs[2]:.2f}x")
+        for sampling in ("parent", "workers"):
+            secs = {w: bench_user(w, args.user_batch, args.user_updates, sampling) for w in (1, 2)}
+            for w, s in secs.items():
+                lines.append(f"user Hopper-v5 (velocity cost), 16 copies, sampling={sampling}, env_workers={w}: "
+                             f"{s:.2f} s sampling per {args.user_batch:,} samples ({args.user_batch / s:,.0f} steps/s)")
+            lines.append(f"user speed-up of 2 workers over 1 (sampling={sampling}): {secs[1] / secs[2]:.2f}x")
     lines.append(f"{load()} at the end")
     for line in lines:
         print(line, flush=True)

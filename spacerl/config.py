@@ -136,6 +136,9 @@ class TrainConfig:
     # sampling and compute
     num_envs: int | None = _help("environment copies stepped together (default: chosen from the batch size and "
                                  "horizon)")
+    sampling: str = _help("where the policy acts while sampling: parent (one batched call per step in this process), "
+                          "workers (each worker process samples its copies' whole batch, one call per copy: far "
+                          "fewer messages, different rows) or auto (workers for the SUMO tasks, else parent)", "auto")
     env_workers: int | None = _help("worker processes that step a Gymnasium environment's copies (default: "
                                     "none, stepped in this process; native batched tasks take none)")
     torch_threads: int | None = _help("torch threads (default: torch's, all cores)")
@@ -187,6 +190,8 @@ class TrainConfig:
             bad("critic", "choose mlp or linear")
         if self.network not in ("auto", "mlp", "cnn"):
             bad("network", "choose auto, mlp or cnn")
+        if self.sampling not in ("auto", "parent", "workers"):
+            bad("sampling", "choose auto, parent or workers")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**63:
             bad("seed", "must be an integer from 0 to 2**63 - 1")
         positive_ints = ("updates", "batch_size", "cg_iters", "critic_epochs", "critic_minibatch", "torch_threads",

@@ -22,7 +22,7 @@ import contextlib
 import math
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 import torch
@@ -114,38 +114,85 @@ def torch_threads(n: int):
             torch.set_num_threads(old)
 
 
-class Sampler:
-    """Collects batches of ``num_envs × n_steps`` samples from a :class:`VecEnv`."""
+def run_rollout(env: VecEnv, act: Callable[[np.ndarray], np.ndarray], seeds: Sequence[int], n_steps: int) -> Batch:
+    """Reset ``env`` with ``seeds`` and step it ``n_steps`` times with the actions ``act(obs)``.
 
-    def __init__(self, env: VecEnv, n_steps: int):
+    The one sampling loop of the library: the sampler runs it with a batched policy call, and
+    :class:`~spacerl.envs.subproc.SubprocVecEnv` runs it inside each worker (one policy call per
+    copy) so that a batch costs one message per worker instead of one per step.
+    """
+    start = time.perf_counter()
+    T, N = int(n_steps), env.num_envs
+    obs = env.reset(seeds)
+    obs_buf = np.empty((T, N, *obs.shape[1:]), dtype=obs.dtype)
+    act_buf = None
+    rewards, costs = np.empty((T, N)), np.empty((T, N))
+    terminated, truncated = np.empty((T, N), dtype=bool), np.empty((T, N), dtype=bool)
+    finals, final_index = [], []
+    for t in range(T):
+        obs_buf[t] = obs
+        actions = act(obs)
+        if act_buf is None:
+            act_buf = np.empty((T, *actions.shape), dtype=actions.dtype)
+        act_buf[t] = actions
+        step = env.step(actions)
+        rewards[t], costs[t] = step.reward, step.cost
+        terminated[t], truncated[t] = step.terminated, step.truncated
+        ended = np.flatnonzero(step.terminated | step.truncated) if t < T - 1 else np.arange(N)
+        if ended.size:
+            finals.append(np.asarray(step.final_obs[ended], dtype=obs_buf.dtype))
+            final_index.append(np.column_stack([np.full(ended.size, t), ended]))
+        obs = step.obs
+    return Batch(obs_buf, act_buf, rewards, costs, terminated, truncated, np.concatenate(finals),
+                 np.concatenate(final_index), seconds=time.perf_counter() - start)
+
+
+def per_copy_actions(policy: Policy | Baseline, generators: Sequence[torch.Generator]) -> Callable[[np.ndarray], np.ndarray]:
+    """Actions for each copy from its own policy call and noise generator (no batching across
+    copies), so that the rows of a copy do not depend on which copies share a process."""
+    def act(obs: np.ndarray) -> np.ndarray:
+        with torch.no_grad():
+            return np.concatenate([policy.distribution(as_float_tensor(obs[i:i + 1], torch.device("cpu"))).sample(g).numpy()
+                                   for i, g in enumerate(generators)])
+    return act
+
+
+def copy_noise_seeds(generator: torch.Generator, n: int) -> list[int]:
+    """Seeds of ``n`` per-copy noise generators, drawn from ``generator``."""
+    return [int(s) for s in torch.randint(0, 2**62, (n,), generator=generator, dtype=torch.int64)]
+
+
+class Sampler:
+    """Collects batches of ``num_envs × n_steps`` samples from a :class:`VecEnv`.
+
+    By default the policy is called once per step for all copies, here. With ``in_workers`` an
+    environment that has a ``rollout`` method (worker processes:
+    :class:`~spacerl.envs.subproc.SubprocVecEnv`) samples the whole batch itself, each copy with
+    its own policy call and noise generator (seeded from ``generator``): one message per worker
+    and batch instead of one per step, which is what slow environments with one copy per process
+    (SUMO) need; the rows are not those of sampling here, and again do not depend on the number
+    of workers.
+    """
+
+    def __init__(self, env: VecEnv, n_steps: int, in_workers: bool = False):
         self.env = env
         self.n_steps = int(n_steps)
+        self.in_workers = bool(in_workers)
 
     def collect(self, policy: Policy | Baseline, seeds: list[int], generator: torch.Generator) -> Batch:
-        start = time.perf_counter()
-        env, T, N = self.env, self.n_steps, self.env.num_envs
+        env = self.env
+        rollout = getattr(env, "rollout", None) if self.in_workers else None
+        if rollout is not None:
+            start = time.perf_counter()
+            batch = rollout(policy, seeds, self.n_steps, copy_noise_seeds(generator, env.num_envs))
+            if batch is not None:  # None: the policy cannot be sent to the workers (not picklable)
+                batch.seconds = time.perf_counter() - start
+                return batch
         device = next(policy.parameters()).device if isinstance(policy, torch.nn.Module) else torch.device("cpu")
-        obs = env.reset(seeds)
-        obs_buf = np.empty((T, N, *obs.shape[1:]), dtype=obs.dtype)
-        act_buf = None
-        rewards, costs = np.empty((T, N)), np.empty((T, N))
-        terminated, truncated = np.empty((T, N), dtype=bool), np.empty((T, N), dtype=bool)
-        finals, final_index = [], []
+
+        def act(obs: np.ndarray) -> np.ndarray:
+            # sampled on the CPU from the run's generator, whatever the policy's device
+            return policy.distribution(as_float_tensor(obs, device)).to("cpu").sample(generator).numpy()
+
         with torch.no_grad(), torch_threads(1):
-            for t in range(T):
-                obs_buf[t] = obs
-                # sampled on the CPU from the run's generator, whatever the policy's device
-                actions = policy.distribution(as_float_tensor(obs, device)).to("cpu").sample(generator).numpy()
-                if act_buf is None:
-                    act_buf = np.empty((T, *actions.shape), dtype=actions.dtype)
-                act_buf[t] = actions
-                step = env.step(actions)
-                rewards[t], costs[t] = step.reward, step.cost
-                terminated[t], truncated[t] = step.terminated, step.truncated
-                ended = np.flatnonzero(step.terminated | step.truncated) if t < T - 1 else np.arange(N)
-                if ended.size:
-                    finals.append(np.asarray(step.final_obs[ended], dtype=obs_buf.dtype))
-                    final_index.append(np.column_stack([np.full(ended.size, t), ended]))
-                obs = step.obs
-        return Batch(obs_buf, act_buf, rewards, costs, terminated, truncated, np.concatenate(finals),
-                     np.concatenate(final_index), seconds=time.perf_counter() - start)
+            return run_rollout(env, act, seeds, self.n_steps)

@@ -113,6 +113,21 @@ def test_training_with_env_workers_gives_the_same_rows(tmp_path):
     assert rows(1) == rows(2)
 
 
+def test_training_that_samples_in_the_workers_gives_the_same_rows_with_one_or_two(tmp_path):
+    env_id = "spacerl_test/Walk-v0"
+    if env_id not in gym.registry:
+        gym.register(id=env_id, entry_point=Walk, max_episode_steps=8, disable_env_checker=True)
+
+    def rows(workers, sampling):
+        _, run_dir = spacerl.train(env_id, algo="trpo", run_dir=tmp_path / f"{sampling}{workers}", updates=2,
+                                   batch_size=400, env_workers=workers, sampling=sampling, h_c=1.0, progress=False)
+        return [line.rsplit(",", 3)[0] for line in (run_dir / "progress.csv").read_text().splitlines()]
+
+    in_workers = rows(1, "workers")
+    assert in_workers == rows(2, "workers")
+    assert in_workers != rows(2, "parent")  # the same run, other noise: a different (equally valid) sample
+
+
 def test_cli_env_workers_and_device_reach_the_config(tmp_path):
     import json
 
@@ -147,3 +162,88 @@ def test_evaluation_runs_in_rounds_of_the_tasks_preferred_copies(monkeypatch):
     res = evaluate(GaussianMLPPolicy(2, 2, hidden=(4,)), spec, 5, seed=3)
     assert len(res.summary()["return"]) == 2 and sizes == [2, 1]
     assert res.summary()["episodes"] == 5
+
+
+# --- whole batches sampled inside the workers ----------------------------------------------------
+
+class Suicidal(Walk):
+    """Kills its own process once, at its 11th step, in the first process that claims the flag file."""
+
+    def __init__(self, flag):
+        super().__init__()
+        self.flag, self.steps = flag, 0
+
+    def step(self, action):
+        self.steps += 1
+        if self.steps == 11:
+            try:
+                os.remove(self.flag)
+            except FileNotFoundError:
+                pass
+            else:
+                os.kill(os.getpid(), signal.SIGKILL)
+        return super().step(action)
+
+
+def rollout_fields(batch):
+    return [batch.obs, batch.actions, batch.rewards, batch.costs, batch.terminated, batch.truncated,
+            batch.final_obs, batch.final_index]
+
+
+def small_policy():
+    import torch
+
+    from spacerl.policies import GaussianMLPPolicy
+
+    torch.manual_seed(0)
+    return GaussianMLPPolicy(2, 2, (8,))
+
+
+def test_a_rollout_in_the_workers_is_the_serial_loop_with_per_copy_noise_whatever_the_workers():
+    import torch
+
+    from spacerl.sampling import per_copy_actions, run_rollout
+
+    policy, seeds, noise = small_policy(), list(range(50, 57)), list(range(900, 907))
+    act = per_copy_actions(policy, [torch.Generator().manual_seed(s) for s in noise])
+    reference = rollout_fields(run_rollout(SerialVecEnv([Walk] * 7), act, seeds, 20))
+    assert reference[6].shape[0] > 7  # episodes of 3–8 steps ended inside the batch
+    for workers in (1, 3):
+        vec = SubprocVecEnv(Walk, 7, workers=workers)
+        assert_same(reference, rollout_fields(vec.rollout(policy, seeds, 20, noise)))
+        with pytest.raises(RuntimeError, match="reset"):  # the copies are the rollout's now
+            vec.step(np.zeros((7, 2)))
+        vec.close()
+
+
+def test_a_worker_killed_during_a_rollout_is_restarted_and_the_batch_is_the_same(tmp_path, capfd):
+    flag = tmp_path / "kill"
+    make = functools.partial(Suicidal, str(flag))
+    policy, seeds, noise = small_policy(), list(range(6)), list(range(10, 16))
+    clean = SubprocVecEnv(make, 6, workers=3)
+    expected = rollout_fields(clean.rollout(policy, seeds, 25, noise))
+    clean.close()
+    flag.write_text("")
+    capfd.readouterr()
+    vec = SubprocVecEnv(make, 6, workers=3)
+    got = rollout_fields(vec.rollout(policy, seeds, 25, noise))
+    assert not flag.exists() and vec.restarts == 1
+    assert_same(expected, got)
+    assert capfd.readouterr().err.count("warning: environment worker") == 1
+    vec.close()
+
+
+def test_a_policy_that_cannot_be_pickled_is_sampled_step_by_step():
+    from spacerl.sampling import Sampler
+
+    class Local(type(small_policy())):  # a class defined in a function cannot be pickled
+        pass
+
+    import torch
+
+    policy = Local(2, 2, (8,))
+    vec = SubprocVecEnv(Walk, 2, workers=2)
+    assert vec.rollout(policy, [0, 1], 5, [0, 1]) is None
+    batch = Sampler(vec, 5).collect(policy, [0, 1], torch.Generator().manual_seed(0))
+    assert batch.obs.shape == (5, 2, 2)
+    vec.close()

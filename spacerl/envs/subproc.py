@@ -55,6 +55,8 @@ def _worker(conn, env_fn: Callable[[], gym.Env], n: int, restart_on: tuple[str, 
                     out = vec.reset(arg)
                 elif cmd == "replay":
                     out = vec.replay(*arg)
+                elif cmd == "rollout":
+                    out = _rollout(conn, vec, *arg)
                 elif cmd == "spaces":
                     out = (vec.observation_space, vec.action_space, vec.horizon)
                 elif cmd == "pid":
@@ -79,6 +81,34 @@ def _worker(conn, env_fn: Callable[[], gym.Env], n: int, restart_on: tuple[str, 
             pass
 
 
+def _rollout(conn, vec: SerialVecEnv, policy, seeds, n_steps: int, noise_seeds) -> tuple:
+    """Sample ``n_steps`` of this worker's copies with ``policy`` (one call and one noise
+    generator per copy); a heartbeat goes to the parent every few seconds."""
+    import time
+
+    import torch
+
+    from spacerl.sampling import per_copy_actions, run_rollout
+
+    torch.set_num_threads(1)
+    act = per_copy_actions(policy, [torch.Generator().manual_seed(int(s)) for s in noise_seeds])
+    last = [time.monotonic()]
+
+    def act_and_beat(obs):
+        now = time.monotonic()
+        if now - last[0] > HEARTBEAT:
+            conn.send(("alive", None))
+            last[0] = now
+        return act(obs)
+
+    b = run_rollout(vec, act_and_beat, seeds, n_steps)
+    return b.obs, b.actions, b.rewards, b.costs, b.terminated, b.truncated, b.final_obs, b.final_index
+
+
+#: seconds between a rolling-out worker's "still alive" messages
+HEARTBEAT = 2.0
+
+
 class _Worker:
     def __init__(self, ctx, env_fn, copies: np.ndarray, restart_on: tuple[str, ...]):
         self.copies = copies
@@ -95,9 +125,12 @@ class _Worker:
 
     def recv(self, timeout: float) -> Any:
         try:
-            if not self.conn.poll(timeout):
-                raise WorkerDied(f"no answer within {timeout:g} s")
-            status, out = self.conn.recv()
+            while True:
+                if not self.conn.poll(timeout):
+                    raise WorkerDied(f"no answer within {timeout:g} s")
+                status, out = self.conn.recv()
+                if status != "alive":  # a heartbeat of a long command: wait on
+                    break
         except (EOFError, BrokenPipeError, OSError, ConnectionResetError) as exc:
             code = self.process.exitcode
             raise WorkerDied(f"process ended (exit code {code})" if code is not None else f"pipe closed ({exc})") from None
@@ -236,6 +269,39 @@ class SubprocVecEnv(VecEnv):
             else:
                 self._history[i].append(np.array(actions[i]))
         return VecStep(obs, reward, cost, terminated, truncated, final_obs)
+
+    def rollout(self, policy, seeds: Sequence[int], n_steps: int, noise_seeds: Sequence[int]):
+        """A whole batch sampled inside the workers (see :func:`spacerl.sampling.run_rollout`):
+        copy ``i`` is reset with ``seeds[i]`` and acts with ``policy`` and its own noise generator
+        seeded with ``noise_seeds[i]``, so its rows do not depend on the number of workers. Returns
+        a :class:`~spacerl.sampling.Batch`, or ``None`` when ``policy`` cannot be pickled. A worker
+        that dies is restarted and its copies' rollout done again from the start. Afterwards
+        the copies must be reset before :meth:`step`.
+        """
+        import pickle
+
+        import torch
+
+        from spacerl.sampling import Batch
+
+        if len(seeds) != self.num_envs or len(noise_seeds) != self.num_envs:
+            raise ValueError(f"rollout() needs {self.num_envs} seeds and noise seeds")
+        if isinstance(policy, torch.nn.Module) and any(p.device.type != "cpu" for p in policy.parameters()):
+            import copy
+
+            policy = copy.deepcopy(policy).to("cpu")
+        try:
+            pickle.dumps(policy)
+        except Exception:  # e.g. a heuristic baseline holding a lambda: sampled step by step instead
+            return None
+        self._seeds = None  # the copies' episodes are the rollout's; step() needs a reset first
+        args = [(policy, [int(seeds[i]) for i in b], int(n_steps), [int(noise_seeds[i]) for i in b]) for b in self._blocks]
+        parts = self._gather(range(self.num_workers), "rollout", args)
+        fields = [np.concatenate([p[k] for p in parts], axis=1) for k in range(6)]
+        finals = np.concatenate([p[6] for p in parts])
+        index = np.concatenate([np.column_stack([p[7][:, 0], b[p[7][:, 1]]]) for p, b in zip(parts, self._blocks)])
+        order = np.lexsort((index[:, 1], index[:, 0]))  # by step, then copy: as the serial loop orders them
+        return Batch(*fields, final_obs=finals[order], final_index=index[order])
 
     def close(self) -> None:
         for w in self._workers:

@@ -106,8 +106,9 @@ class RunSpec:
         for compute_only in ("updates", "torch_threads", "checkpoint_every", "device", "chunk_size",
                              "env_workers"):
             defining.pop(compute_only)
-        if defining.get("network") == "auto":  # the task's observations decide: implied by the task
-            defining.pop("network")
+        for implied in ("network", "sampling"):  # "auto": the task decides, so the task implies it
+            if defining.get(implied) == "auto":
+                defining.pop(implied)
         digest = hashlib.sha1(json.dumps(defining, sort_keys=True).encode()).hexdigest()[:8]
         parts = [self.task, self.algo]
         if self.baseline:
