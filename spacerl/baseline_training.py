@@ -27,11 +27,27 @@ KIND_SETTINGS = {
 }
 
 
+def _check_same_training(run_dir: Path, task: str, kind: str, batch_size: int, seed: int) -> None:
+    """Refuse to resume a run that is not this baseline's training (another task, kind or batch)."""
+    from spacerl.api import read_config
+
+    cfg = read_config(run_dir)
+    want = {"task": task, "algo": KIND_SETTINGS[kind]["algo"], "seed": seed}
+    if "h_c" in KIND_SETTINGS[kind]:
+        want["h_c"] = KIND_SETTINGS[kind]["h_c"]
+    have = {k: getattr(cfg, k) for k in want}
+    if have != want or cfg.batch_size != batch_size:
+        raise SpaceRLError(f"{run_dir} holds another training ({have}, batch {cfg.batch_size}); "
+                           f"give an empty --run-dir to train the {kind} baseline of {task}")
+
+
 def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str | Path, seed: int = 0,
                    eval_episodes: int = 1000, progress: bool = True, run_dir: str | Path | None = None) -> dict:
     """Train a baseline of ``kind`` for ``task`` and write it to ``out``; returns its measured info.
 
-    The training run goes to ``run_dir`` when given (kept), else to a temporary directory.
+    The training run goes to ``run_dir`` when given (kept), else to a temporary directory. A
+    ``run_dir`` that already holds a checkpoint of this task and kind is resumed until it has
+    ``updates`` updates, so a baseline can be trained further across sessions.
     """
     import tempfile
 
@@ -42,9 +58,15 @@ def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str
     env_id(task)
     name = task_name(task)
     out = Path(out)
+    from spacerl.trainer import CHECKPOINT
+
     with tempfile.TemporaryDirectory() as tmp:
-        result = train(task, run_dir=run_dir or Path(tmp) / "run", updates=updates, batch_size=batch_size, seed=seed,
-                       progress=progress, **KIND_SETTINGS[kind])
+        if run_dir is not None and (Path(run_dir) / CHECKPOINT).is_file():
+            _check_same_training(Path(run_dir), name, kind, batch_size, seed)
+            result = train(task, run_dir=run_dir, updates=updates, resume=True, progress=progress)
+        else:
+            result = train(task, run_dir=run_dir or Path(tmp) / "run", updates=updates, batch_size=batch_size,
+                           seed=seed, progress=progress, **KIND_SETTINGS[kind])
     preset = TABLE1.get(name)
     gamma = preset.gamma if preset else 0.995
     ev = evaluate(result.policy, task, eval_episodes, seed=seed + 1, gamma=gamma).summary()

@@ -57,6 +57,22 @@ def test_baseline_command_records_the_full_out_path(tmp_path, capsys):
     assert shlex.split(command)[-1] == str(out)
 
 
+def test_baseline_training_resumes_its_run_dir_and_refuses_another_kinds(tmp_path, capsys):
+    import json
+
+    run_dir, out = tmp_path / "run", tmp_path / "b.safetensors"
+    args = ["baseline", "train", "--task", "PointGather", "--kind", "cost", "--batch-size", "300", "--eval-episodes", "5",
+            "--run-dir", run_dir, "--out", out, "--no-progress"]
+    assert run(capsys, *args, "--updates", "1")[0] == 0
+    assert run(capsys, *args, "--updates", "3")[0] == 0  # resumed: two more updates, not three new ones
+    rows = (run_dir / "progress.csv").read_text().splitlines()
+    assert [r.split(",")[0] for r in rows[1:]] == ["1", "2", "3"]
+    assert json.loads((run_dir / "config.json").read_text())["config"]["h_c"] == 0.0
+    other = [a if a != "cost" else "reward" for a in args]
+    rc, _, err = run(capsys, *other, "--updates", "4")
+    assert "another training" in one_error(rc, err)
+
+
 # --- item 6: eval of a run on a Python factory -----------------------------------------------------
 
 
