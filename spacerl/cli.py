@@ -15,6 +15,7 @@ from pathlib import Path
 from spacerl.cli_args import (
     OneLineErrorParser,
     check_output,
+    env_arg,
     non_negative,
     non_negative_int,
     number,
@@ -64,6 +65,9 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
                    help="step a Gymnasium environment's copies in N worker processes (default: in this process; "
                         "the SUMO tasks: one process per copy; native batched tasks take none)")
     p.add_argument("--device", help="torch device of the networks: cpu (the default), cuda or cuda:N")
+    p.add_argument("--env-arg", type=env_arg, action="append", metavar="KEY=VALUE",
+                   help="a keyword argument of the task's environment, recorded with the run (repeat for several; "
+                        "VALUE is read as JSON when it parses), e.g. sumo=traci (SUMO over TraCI, to debug)")
     p.add_argument("--checkpoint-every", type=positive_int, metavar="N",
                    help="write the checkpoint every N updates (default 1; the last update always); "
                         "a resumed run repeats the updates after the last checkpoint")
@@ -165,6 +169,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--deterministic", action="store_true",
                    help="take the mean action; a policy trained with sampled actions can score far lower so")
     p.add_argument("--video", metavar="FILE", help="also render one episode (.gif, or .mp4 with imageio[ffmpeg])")
+    p.add_argument("--env-arg", type=env_arg, action="append", metavar="KEY=VALUE",
+                   help="a keyword argument of the environment (repeat for several); a run directory's own "
+                        "are used unless --task is given")
 
     p = sub.add_parser("bench", help="seconds per policy update, split into sampling and update")
     p.add_argument("--task", default="PointCircle", help="the task (default PointCircle)")
@@ -293,7 +300,8 @@ def cmd_train(args) -> int:
     if args.resume:
         given = [name for name in ("task", "algo", "baseline", "batch_size", "seed", "projection", "order",
                                    "fixed_hd", "hd0", "h_c", "allow_negative_h_c", "num_envs", "checkpoint_every",
-                                   "env_workers", "device", "config", "out") if getattr(args, name) is not None]
+                                   "env_workers", "device", "env_arg", "config", "out")
+                 if getattr(args, name) is not None]
         if given or settings:
             raise SpaceRLError(f"--resume continues a run with its own configuration; only --updates, --no-progress "
                                f"and --no-tensorboard may be given "
@@ -327,6 +335,8 @@ def cmd_train(args) -> int:
             settings[key] = getattr(args, name)
     if args.fixed_hd:
         settings["dynamic_hd"] = False
+    if args.env_arg:
+        settings["env_kwargs"] = {**(settings.get("env_kwargs") or {}), **dict(args.env_arg)}
     if algo in NEEDS_BASELINE and not baseline:
         from spacerl.tasks import env_id
 
@@ -481,6 +491,11 @@ def cmd_eval(args) -> int:
         check_video_path(args.video)
     policy, _, task = load_run_policy(args.run)
     task = args.task or task
+    env_kwargs = dict(args.env_arg or [])
+    if Path(args.run).is_dir() and not args.task:  # the run's own environment settings, unless told otherwise
+        from spacerl.api import read_config
+
+        env_kwargs = {**(read_config(args.run).env_kwargs or {}), **env_kwargs}
     if not task or task == "custom":
         why = ("was trained on a custom environment (a Python factory)" if task == "custom" else
                "does not say which task it was trained on")
@@ -490,27 +505,28 @@ def cmd_eval(args) -> int:
     from spacerl.tasks import make_vec_env, task_name
 
     env_source = resolve_task(task)
-    probe = make_vec_env(env_source, 1)
+    probe = make_vec_env(env_source, 1, **env_kwargs)
     try:
         check_policy_fits(policy, probe.observation_space, probe.action_space, f"policy {args.run}")
     finally:
         probe.close()
     preset = TABLE1.get(task_name(task))
     res = evaluate(policy, env_source, args.episodes, seed=args.seed, gamma=preset.gamma if preset else 1.0,
-                   deterministic=args.deterministic).summary()
+                   deterministic=args.deterministic, env_kwargs=env_kwargs).summary()
     print(f"{args.run} on {task}, {res['episodes']} episodes{' (mean action)' if args.deterministic else ''}: "
           f"return {res['return'][0]:.4g} ± {res['return'][1]:.3g} | discounted {res['return_discounted'][0]:.4g} | "
           f"cost {res['cost'][0]:.4g} ± {res['cost'][1]:.3g} | length {res['length'][0]:.4g}")
     if args.video:
-        n = record_video_of(policy, env_source, args)
+        n = record_video_of(policy, env_source, args, env_kwargs)
         print(f"wrote {args.video} ({n} frames)")
     return 0
 
 
-def record_video_of(policy, env_source, args) -> int:
+def record_video_of(policy, env_source, args, env_kwargs=None) -> int:
     from spacerl.evaluate import record_video
 
-    return record_video(policy, env_source, args.video, seed=args.seed, deterministic=args.deterministic)
+    return record_video(policy, env_source, args.video, seed=args.seed, deterministic=args.deterministic,
+                        env_kwargs=env_kwargs)
 
 
 def cmd_bench(args) -> int:

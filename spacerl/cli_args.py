@@ -82,6 +82,14 @@ def setting(text: str) -> tuple[str, object]:
     return key.strip().replace("-", "_"), value
 
 
+def env_arg(text: str) -> tuple[str, object]:
+    """``key=value`` for ``--env-arg``: a keyword argument of the environment (value as in ``--set``)."""
+    key, value = setting(text)
+    if not key.isidentifier():
+        raise argparse.ArgumentTypeError(f"{key!r} is not a keyword argument name")
+    return key, value
+
+
 def check_output(path, what: str, is_dir: bool) -> None:
     """Fail before any work when an output path cannot be written."""
     p = Path(path)

@@ -136,6 +136,8 @@ class TrainConfig:
     # sampling and compute
     num_envs: int | None = _help("environment copies stepped together (default: chosen from the batch size and "
                                  "horizon)")
+    env_kwargs: dict[str, Any] | None = _help("keyword arguments of the task's environment, e.g. {\"sumo\": "
+                                              "\"traci\"} (SUMO over TraCI, to debug) or {\"step_penalty\": 0.1}")
     sampling: str = _help("where the policy acts while sampling: parent (one batched call per step in this process), "
                           "workers (each worker process samples its copies' whole batch, one call per copy: far "
                           "fewer messages, different rows) or auto (workers for the SUMO tasks, else parent)", "auto")
@@ -190,6 +192,10 @@ class TrainConfig:
             bad("critic", "choose mlp or linear")
         if self.network not in ("auto", "mlp", "cnn"):
             bad("network", "choose auto, mlp or cnn")
+        if self.env_kwargs is not None and not (
+            isinstance(self.env_kwargs, dict) and all(isinstance(k, str) and k.isidentifier() for k in self.env_kwargs)
+        ):
+            bad("env_kwargs", "must be an object of keyword arguments, e.g. {\"sumo\": \"traci\"}")
         if self.sampling not in ("auto", "parent", "workers"):
             bad("sampling", "choose auto, parent or workers")
         if not isinstance(self.seed, int) or isinstance(self.seed, bool) or not 0 <= self.seed < 2**63:

@@ -101,9 +101,10 @@ def check_video_path(path: str | Path) -> None:
 
 
 def evaluate(policy: Policy, task, episodes: int, seed: int = 0, gamma: float = 1.0,
-             deterministic: bool = False) -> EvalResult:
+             deterministic: bool = False, env_kwargs: dict | None = None) -> EvalResult:
     """Run ``episodes`` episodes, one per environment copy, stepped together in rounds of at
-    most the task's preferred number of copies (a SUMO task runs one process per copy)."""
+    most the task's preferred number of copies (a SUMO task runs one process per copy);
+    ``env_kwargs`` go to each environment."""
     spec = get_task(task)
     per_round = max(1, min(episodes, spec.max_envs))
     gen = torch.Generator().manual_seed(seed)
@@ -115,7 +116,7 @@ def evaluate(policy: Policy, task, episodes: int, seed: int = 0, gamma: float = 
         if env is None or env.num_envs != n:
             if env is not None:
                 env.close()
-            env = spec.make_vec(n)
+            env = spec.make_vec(n, **(env_kwargs or {}))
             if env.horizon is None:
                 env.close()
                 raise SpaceRLError("evaluation needs an environment with a time limit (max_episode_steps)")
@@ -146,11 +147,12 @@ def _episodes(policy: Policy, env, seeds, gen: torch.Generator, gamma: float, de
     return ret, disc, cost, length
 
 
-def record_video(policy: Policy, task, path: str | Path, seed: int = 0, deterministic: bool = False) -> int:
+def record_video(policy: Policy, task, path: str | Path, seed: int = 0, deterministic: bool = False,
+                 env_kwargs: dict | None = None) -> int:
     """Render one episode to ``path`` (.gif, or .mp4 when imageio-ffmpeg is installed); returns frames."""
     path = Path(path)
     check_video_path(path)
-    env = make_env(task, render_mode="rgb_array")
+    env = make_env(task, render_mode="rgb_array", **(env_kwargs or {}))
     gen = torch.Generator().manual_seed(seed)
     obs, _ = env.reset(seed=seed)
     frames = [env.render()]

@@ -84,6 +84,8 @@ class TaskSpec:
         except that ``None`` gives a :attr:`one_per_process` task one worker per copy.
         A native batched environment steps all copies in one call and takes no workers.
         """
+        if kwargs:
+            self.check_kwargs(kwargs)
         if self.vec_env is not None:
             if workers:
                 raise SpaceRLError(f"task {self.name} steps all its copies in one call (a native batched "
@@ -108,8 +110,35 @@ class TaskSpec:
         except gym.error.Error as exc:
             raise SpaceRLError(f"cannot make environment {self.env_id!r}: {exc}") from None
 
+    def check_kwargs(self, kwargs: dict) -> None:
+        """Refuse keyword arguments the environment's constructor does not take (one clear line,
+        before any worker process starts)."""
+        import inspect
+
+        if self.vec_env is not None:
+            target = _load(self.vec_env)
+        elif self.factory is not None:
+            target = self.factory
+        else:
+            entry = gym.spec(self.env_id).entry_point
+            target = _load(entry) if isinstance(entry, str) else entry
+        try:
+            params = inspect.signature(target).parameters
+        except (TypeError, ValueError):  # a builtin or C type: no signature to check against
+            return
+        if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+            return
+        known = [n for n, p in params.items() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+                 and n not in ("self", "num_envs", "render_mode")]
+        unknown = sorted(set(kwargs) - set(known) - {"render_mode"})
+        if unknown:
+            raise SpaceRLError(f"the environment of task {self.name} takes no argument {', '.join(map(repr, unknown))}"
+                               f"; it takes: {', '.join(known) or 'none'}")
+
     def make_env(self, **kwargs: Any) -> gym.Env:
         """One Gymnasium environment (with its time limit), for evaluation and videos."""
+        if kwargs:
+            self.check_kwargs(kwargs)
         if self.factory is not None:
             return self.factory(**kwargs)
         return gym.make(self.env_id, **kwargs)

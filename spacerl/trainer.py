@@ -94,7 +94,7 @@ class Trainer:
         self.task = task = get_task(env_source)
         self.horizon = task.resolve_horizon()
         num_envs, n_steps = plan_sampling(cfg.batch_size, self.horizon, cfg.num_envs or max_envs or task.max_envs)
-        self.env = task.make_vec(num_envs, workers=cfg.env_workers)
+        self.env = task.make_vec(num_envs, workers=cfg.env_workers, **(cfg.env_kwargs or {}))
         in_workers = cfg.sampling == "workers" or (cfg.sampling == "auto" and task.one_per_process)
         self.sampler = Sampler(self.env, n_steps, in_workers=in_workers)
 

@@ -486,3 +486,29 @@ def test_too_many_processes_is_one_clear_error():
 
     with pytest.raises(SpaceRLError, match="own process.*at most"):
         TASKS["Grid"].make_vec(MAX_PROCESSES + 1)
+
+
+def test_env_args_reach_the_environment_and_stay_with_the_run(tmp_path, capsys):
+    """--env-arg: over TraCI with 20-step episodes (the episode measured is 20 steps long: a
+    fraction of the 400-step one's return), recorded in config.json; an argument the
+    environment does not take is one error line naming it."""
+    import json
+
+    from spacerl.cli import main
+    from tests.cli_helpers import one_error
+
+    def first_return(out, *env_args):
+        assert main(["train", "--task", "Grid", "--algo", "trpo", "--updates", "1", "--batch-size", "400",
+                     "--num-envs", "1", *env_args, "--no-progress", "--out", str(out)]) == 0
+        header, row = (out / "progress.csv").read_text().splitlines()[:2]
+        return float(dict(zip(header.split(","), row.split(",")))["return"])
+
+    short = first_return(tmp_path / "run", "--env-arg", "sumo=traci", "--env-arg", "horizon=20")
+    assert json.loads((tmp_path / "run" / "config.json").read_text())["config"]["env_kwargs"] == {"sumo": "traci",
+                                                                                                "horizon": 20}
+    assert 0 < short < first_return(tmp_path / "full") / 5
+    capsys.readouterr()
+    rc = main(["train", "--task", "Grid", "--algo", "trpo", "--updates", "1", "--env-arg", "bogus=1", "--no-progress",
+               "--out", str(tmp_path / "bad")])
+    line = one_error(rc, capsys.readouterr().err)
+    assert "'bogus'" in line and "sumo" in line
