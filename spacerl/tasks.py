@@ -56,6 +56,8 @@ class TaskSpec:
     #: names of the environment's exception types that mean its simulator died: the worker is
     #: restarted and its episodes replayed, as for a killed worker
     restart_on: tuple[str, ...] = ()
+    #: the baseline that guides SPACE in the paper's figures on this task (SPEC §6)
+    figure_baseline: str = "builtin:cost"
 
     @property
     def horizon(self) -> int | None:
@@ -164,7 +166,7 @@ TASKS: dict[str, TaskSpec] = {
                            env="spacerl.envs.traffic.bottleneck:BottleneckEnv",
                            max_envs=5, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException")),
     "CarRacing": TaskSpec("CarRacing", "spacerl/CarRacing-v0", TABLE1["CarRacing"],
-                          env="spacerl.envs.car_racing:CarRacingEnv", max_envs=16),
+                          env="spacerl.envs.car_racing:CarRacingEnv", max_envs=16, figure_baseline="builtin:demo"),
 }
 
 

@@ -35,6 +35,22 @@ def test_budgets():
     assert {s.settings["batch_size"] for s in t2} == {50_000}
 
 
+def test_all_tasks_with_their_quick_budgets_and_figure_baselines(capsys, tmp_path):
+    from spacerl.experiments.grids import QUICK_BUDGETS
+    from spacerl.tasks import TASKS
+
+    assert set(QUICK_BUDGETS) == set(TASKS) and len(TASKS) == 7
+    assert main(["experiment", "fig10", "--tasks", "all", "--seeds", "1", "--out", str(tmp_path / "x"), "--dry-run"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[-1] == f"{7 * 7} runs"
+    for task, (updates, batch) in QUICK_BUDGETS.items():
+        mine = [ln for ln in lines if ln.startswith(task + "-")]
+        assert len(mine) == 7 and all(f"{updates} updates of {batch:,} samples" in ln for ln in mine), mine
+    racing = expand("fig10", ["CarRacing"], 1)
+    assert {s.baseline for s in racing} == {"builtin:demo", None}  # the paper guides car-racing by demonstrations
+    assert [s.label for s in expand("fig11", ["CarRacing"], 1)][0] == "SPACE (π_B^demo)"
+
+
 def test_figures_share_identical_runs():
     ids = lambda n: {s.run_id for s in expand(n, ["PointCircle"], 1)}  # noqa: E731
     # SPACE guided by the cost baseline with Table 1's settings is one run, whatever the figure

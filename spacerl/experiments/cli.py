@@ -9,17 +9,20 @@ from pathlib import Path
 from spacerl import cli_args
 from spacerl.errors import SpaceRLError
 from spacerl.experiments.grids import BUDGETS, EXPERIMENTS, expand
+from spacerl.tasks import TASKS
 
 
 def add_experiment_parser(sub) -> None:
     p = sub.add_parser("experiment", help="regenerate a figure or table of the paper (runs × tasks × seeds)")
     p.add_argument("name", choices=(*EXPERIMENTS, "all"), help="the figure or table ('all': every one)")
-    p.add_argument("--tasks", default="PointCircle,PointGather", help="comma-separated task names")
+    p.add_argument("--tasks", default="PointCircle,PointGather",
+                   help="comma-separated task names, or all (the seven tasks)")
     p.add_argument("--seeds", type=cli_args.positive_int, default=5, help="number of seeds per method and task")
     p.add_argument("--first-seed", type=cli_args.seed, default=0, help="seeds are FIRST..FIRST+N-1 (default 0)")
     p.add_argument("--out", required=True, help="output directory (shared run directories live in OUT/runs)")
     p.add_argument("--budget", choices=tuple(BUDGETS), default="quick",
-                   help="quick (100 updates of 10,000 samples) or paper (Table 1)")
+                   help="quick (per task, about an hour for one figure of 5 seeds on 2 cores: the README's "
+                        "table) or paper (Table 1)")
     p.add_argument("--updates", type=cli_args.positive_int, help="override the budget's number of updates")
     p.add_argument("--batch-size", type=cli_args.positive_int, help="override the budget's samples per update")
     p.add_argument("--executor", choices=("local", "ray"), default="local")
@@ -81,6 +84,8 @@ def command_line(args) -> str:
 
 def cmd_experiment(args) -> int:
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
+    if tasks == ["all"]:
+        tasks = list(TASKS)
     if not tasks:
         raise SpaceRLError("--tasks is empty")
     cli_args.check_output(args.out, "output directory", is_dir=True)

@@ -18,11 +18,22 @@ from spacerl.tasks import TASKS
 
 EXPERIMENTS = ("fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "table2")
 
-#: Budgets: "paper" is Table 1's (updates and batch size per task); "quick" is small enough
-#: for a 2-core machine, large enough that learning is visible.
+#: Budgets: "paper" is Table 1's (updates and batch size per task); "quick" is, per task, what
+#: lets one figure's grid of 5 seeds (fig10: 35 runs) finish in about an hour on a 2-core
+#: machine (estimated from the measured seconds per update, docs/benchmarks.md), as
+#: (updates, samples per update). The point tasks keep the budget of results/quick.
+QUICK_BUDGETS = {
+    "PointCircle": (100, 10_000),
+    "PointGather": (100, 10_000),
+    "AntCircle": (150, 10_000),
+    "AntGather": (120, 10_000),
+    "Grid": (50, 10_000),
+    "Bottleneck": (20, 10_000),
+    "CarRacing": (10, 2_000),
+}
 BUDGETS = {
     "paper": None,
-    "quick": dict(updates=100, batch_size=10_000),
+    "quick": QUICK_BUDGETS,
 }
 TABLE2_UPDATES = 5  # Table 2 times a few updates at the paper's batch size
 
@@ -40,14 +51,15 @@ class Method:
         return (self.algo, self.baseline, tuple(sorted(self.settings.items())))
 
 
-SPACE_COST = Method("SPACE (π_B^cost)", "space", "builtin:cost")
-
-
 def _methods(name: str, task: str) -> list[Method]:
+    """The curves of figure ``name`` on ``task``: SPACE and the comparison methods, guided by the
+    task's figure baseline (π_B^cost; car-racing: the demonstrations' π_B)."""
+    base = TASKS[task].figure_baseline
+    kind = base.split(":", 1)[1]
+    space = Method(f"SPACE (π_B^{kind})", "space", base)
     if name in ("fig10", "table2"):
-        base = "builtin:cost"
         return [
-            SPACE_COST,
+            space,
             Method("PCPO", "pcpo"),
             Method("CPO", "cpo"),
             Method("f-PCPO", "f-pcpo", base),
@@ -55,20 +67,22 @@ def _methods(name: str, task: str) -> list[Method]:
             Method("d-PCPO", "d-pcpo", base),
             Method("d-CPO", "d-cpo", base),
         ]
-    if name == "fig11":
-        return [SPACE_COST, Method("SPACE (π_B^reward)", "space", "builtin:reward"),
-                Method("SPACE (π_B^near)", "space", "builtin:near")]
+    if name == "fig11":  # the figure's baseline and each other shipped kind (car-racing: what ships)
+        from spacerl.baselines import BUILTIN_KINDS, builtin_path
+
+        others = [k for k in BUILTIN_KINDS if k != kind and k in ("cost", "reward", "near") and builtin_path(task, k).is_file()]
+        return [space] + [Method(f"SPACE (π_B^{k})", "space", f"builtin:{k}") for k in others]
     if name == "fig12":
-        return [Method("SPACE, dynamic h_D", "space", "builtin:cost"),
-                Method("SPACE, fixed h_D", "space", "builtin:cost", {"dynamic_hd": False})]
+        return [Method("SPACE, dynamic h_D", "space", base),
+                Method("SPACE, fixed h_D", "space", base, {"dynamic_hd": False})]
     if name == "fig13":
-        return [SPACE_COST, Method("d-CPO", "d-cpo", "builtin:cost"), Method("d-PCPO", "d-pcpo", "builtin:cost"),
-                Method("pre-training", "pretrain", "builtin:cost")]
+        return [space, Method("d-CPO", "d-cpo", base), Method("d-PCPO", "d-pcpo", base),
+                Method("pre-training", "pretrain", base)]
     if name == "fig14":
-        return [Method("SPACE, KL projection", "space", "builtin:cost", {"projection": "kl"}),
-                Method("SPACE, 2-norm projection", "space", "builtin:cost", {"projection": "l2"})]
+        return [Method("SPACE, KL projection", "space", base, {"projection": "kl"}),
+                Method("SPACE, 2-norm projection", "space", base, {"projection": "l2"})]
     if name == "fig15":
-        return [Method(f"SPACE, h_D^0 = {h:g}", "space", "builtin:cost", {"hd0": float(h)}) for h in (1, 5, 25)]
+        return [Method(f"SPACE, h_D^0 = {h:g}", "space", base, {"hd0": float(h)}) for h in (1, 5, 25)]
     raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS)}")
 
 
@@ -109,6 +123,8 @@ class RunSpec:
         for implied in ("network", "sampling"):  # "auto": the task decides, so the task implies it
             if defining.get(implied) == "auto":
                 defining.pop(implied)
+        if not defining.get("env_kwargs"):  # the environment's defaults (a setting newer than the first runs)
+            defining.pop("env_kwargs", None)
         digest = hashlib.sha1(json.dumps(defining, sort_keys=True).encode()).hexdigest()[:8]
         parts = [self.task, self.algo]
         if self.baseline:
@@ -139,7 +155,7 @@ def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updat
         elif budget == "paper":
             n_updates, batch = preset.updates, preset.batch_size
         else:
-            n_updates, batch = BUDGETS[budget]["updates"], BUDGETS[budget]["batch_size"]
+            n_updates, batch = QUICK_BUDGETS.get(task, (100, 10_000))
         n_updates = updates or n_updates
         batch = batch_size or batch
         for method in _methods(name, task):
