@@ -1,8 +1,10 @@
 """Learning curves in the paper's layout (supplement Fig. 11–15, and Fig. 10).
 
-Three panels against policy updates: the undiscounted constraint cost with the h_C line,
-the discounted reward, the undiscounted divergence cost; one colour per method, the mean
-over runs (seeds) as a line and ± one standard deviation shaded.
+Three panels against policy updates, the paper's: the undiscounted constraint cost with the
+h_C line, the discounted reward, the undiscounted divergence cost; below them two more that
+show how the policy moves: its entropy and the KL(π^k ‖ π^{k+1}) of each update (log scale).
+One colour per method, the mean over runs (seeds) as a line and ± one standard deviation
+shaded.
 """
 
 from __future__ import annotations
@@ -213,14 +215,18 @@ def plot_learning_curves(run_dirs: Sequence[str | Path] | Mapping, out: str | Pa
     import matplotlib.pyplot as plt
 
     groups = group_runs(run_dirs, label_fn, report)
-    fig, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    fig, grid = plt.subplots(2, 3, figsize=(15, 8.4))
+    axes, motion = grid[0], grid[1][:2]
+    legend_ax = grid[1][2]
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     h_cs = set()
     for i, (label, runs) in enumerate(groups.items()):
         color = colors[i % len(colors)]
         rows = [r for _, r in runs]
         n = f"{math_label(label)} ({_n_text(rows)})"
-        for ax, column in zip(axes, ("cost", "return_discounted", "divergence")):
+        for ax, column in zip((*axes, *motion), ("cost", "return_discounted", "divergence", "entropy", "kl")):
+            if not all(column in r for run in rows for r in run[:1]):
+                continue  # a run older than the column
             x, m, s = mean_std(rows, column)
             if np.isfinite(m).any():
                 _shade(ax, x, m, s, n, color)
@@ -229,13 +235,18 @@ def plot_learning_curves(run_dirs: Sequence[str | Path] | Mapping, out: str | Pa
                 h_cs.add(float(cfg["h_c"]))
     for h_c in sorted(h_cs):
         axes[0].axhline(h_c, color="k", ls="--", lw=1, label=f"$h_C$ = {h_c:g}")
-    for ax, ylabel in zip(axes, ("undiscounted constraint cost J_C", "discounted reward J_R",
-                                 "undiscounted divergence cost J_D")):
+    for ax, ylabel in zip((*axes, *motion), ("undiscounted constraint cost J_C", "discounted reward J_R",
+                                             "undiscounted divergence cost J_D", "policy entropy (mean per state)",
+                                             "KL of the update")):
         ax.set_xlabel("policy updates")
         ax.set_ylabel(math_label(ylabel))
         ax.grid(alpha=0.3)
         _integer_ticks(ax)
-    axes[0].legend(fontsize=8, loc="best")
+    if motion[1].lines and all(np.nanmin(ln.get_ydata()) > 0 for ln in motion[1].lines if np.isfinite(ln.get_ydata()).any()):
+        motion[1].set_yscale("log")
+    handles, labels = axes[0].get_legend_handles_labels()
+    legend_ax.axis("off")
+    legend_ax.legend(handles, labels, fontsize=9, loc="center")
     if title:
         fig.suptitle(title)
     fig.tight_layout()

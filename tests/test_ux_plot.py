@@ -80,14 +80,33 @@ def test_update_axes_have_integer_ticks_and_math_legends(unlike_runs, tmp_path, 
     fig = figs[0]
     fig.canvas.draw()
     for ax in fig.axes:
+        if not ax.axison:  # the legend's panel
+            continue
         lo, hi = ax.get_xlim()
         ticks = [t for t in ax.get_xticks() if lo <= t <= hi]
         assert ticks and all(float(t).is_integer() for t in ticks), ticks
-    texts = [t.get_text() for t in fig.axes[0].get_legend().get_texts()]
+    texts = [t.get_text() for t in fig.axes[5].get_legend().get_texts()]
     assert any("$h_D^0$" in t for t in texts), texts
     assert not any("h_D" in t.replace("$h_D^0$", "").replace("$h_D$", "") for t in texts), texts
     assert any("$h_C$" in t for t in texts), texts
     assert "$J_C$" in fig.axes[0].get_ylabel()
+
+
+def test_learning_curves_show_the_entropy_and_the_kl_of_each_update(tmp_path, monkeypatch):
+    """Two panels below the paper's three: the policy's entropy, and the KL of each update on a
+    log scale; runs written before those columns existed are still plotted."""
+    figs = _captured_figure(monkeypatch)
+    new = fake_run(tmp_path / "new", 5)
+    rows = [{"update": u, "env_steps": u, "return_discounted": u, "return": 1.0, "cost": 0.0, "divergence": 1.0,
+             "h_d": 1.0, "cumulative_cost": u, "entropy": 3.0 - 0.1 * u, "kl": 10.0 ** -u} for u in range(1, 6)]
+    atomic_write_csv(new / "progress.csv", [*COLUMNS, "entropy", "kl"], rows)
+    old = fake_run(tmp_path / "old", 5, value=2.0, batch_size=1_000)
+    plotting.plot_learning_curves([new, old], tmp_path / "x.png")
+    entropy_ax, kl_ax = figs[0].axes[3], figs[0].axes[4]
+    assert "entropy" in entropy_ax.get_ylabel() and "KL" in kl_ax.get_ylabel()
+    assert len(entropy_ax.lines) == 1 and np.allclose(entropy_ax.lines[0].get_ydata(), [2.9, 2.8, 2.7, 2.6, 2.5])
+    assert kl_ax.get_yscale() == "log" and np.allclose(kl_ax.lines[0].get_ydata(), 10.0 ** -np.arange(1, 6))
+    assert len(figs[0].axes[1].lines) == 2  # the old run is in the reward panel
 
 
 def test_mapping_labels_are_kept(unlike_runs, tmp_path):
