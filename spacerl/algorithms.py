@@ -144,7 +144,7 @@ class Space(Algorithm):
 
     def step(self, lin, cfg, state):
         return space_step(lin.g, lin.F, lin.delta, lin.a, lin.b, lin.c, lin.d, projection=cfg.projection,
-                          order=cfg.space_order, **_cg(cfg))
+                          order=cfg.space_order, max_divergence_kl=cfg.max_divergence_kl, **_cg(cfg))
 
     def after_update(self, stats, cfg, state):
         if cfg.dynamic_hd:

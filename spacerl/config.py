@@ -99,6 +99,10 @@ class TrainConfig:
     hd0: float | None = _help("initial divergence threshold h_D^0 (Table 1)")
     hd_scale: float = _help("the constant of Lemma 4.1's rule: h_D += hd_scale * (J_C - h_C)^2", 10.0)
     h_c: float | None = _help("constraint threshold h_C on J_C (Table 1)")
+    divergence: str = _help("D(s): kl, KL(π ‖ π_B) (the paper's); mean_kl, beyond the paper: the KL of the "
+                            "action means only, Σ(μ − μ_B)²/(2σ_B²), which leaves the policy's std alone", "kl")
+    max_divergence_kl: float | None = _help("beyond the paper: the largest KL of SPACE's divergence projection in "
+                                            "one update (default none: the paper's, uncapped)")
     divergence_gradient: str = _help("both: score-function + direct gradient of the KL term in a; score: "
                                      "surrogate only", "both")
     # discounting and GAE (Table 1)
@@ -186,6 +190,10 @@ class TrainConfig:
                 bad(name, "choose kl or l2")
         if self.space_order not in ("paper", "sequential", "alternating"):
             bad("space_order", "choose paper, sequential or alternating")
+        if self.divergence not in ("kl", "mean_kl"):
+            bad("divergence", "choose kl or mean_kl")
+        if self.max_divergence_kl is not None and not (_is_number(self.max_divergence_kl) and self.max_divergence_kl > 0):
+            bad("max_divergence_kl", "must be a positive number (or null: uncapped)")
         if self.divergence_gradient not in ("both", "score"):
             bad("divergence_gradient", "choose both or score")
         if self.critic not in (None, "mlp", "linear"):

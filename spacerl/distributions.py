@@ -49,6 +49,11 @@ class Distribution:
         """Per-state KL(self ‖ other)."""
         raise NotImplementedError
 
+    def mean_kl(self, other: "Distribution") -> torch.Tensor:
+        """Per-state divergence of the action means only (an option beyond the paper); defined
+        for Gaussians."""
+        raise TypeError(f"a divergence of the action means is defined for Gaussian policies, not {type(self).__name__}")
+
     def detach(self) -> "Distribution":
         raise NotImplementedError
 
@@ -90,6 +95,13 @@ class DiagGaussian(Distribution):
         if not isinstance(other, DiagGaussian):
             raise TypeError(f"KL between a Gaussian and a {type(other).__name__} is not defined")
         return kl_diag_gaussian(self.mean, self.log_std, other.mean, other.log_std)
+
+    def mean_kl(self, other):
+        """KL(N(μ, σ_B²) ‖ N(μ_B, σ_B²)) = Σ_i (μ_i − μ_B,i)² / (2σ_B,i²): the KL the two would have
+        with the other's standard deviations, so it pulls the means together and leaves σ alone."""
+        if not isinstance(other, DiagGaussian):
+            raise TypeError(f"a divergence of the action means needs a Gaussian baseline, not {type(other).__name__}")
+        return 0.5 * ((self.mean - other.mean) ** 2 * torch.exp(-2.0 * other.log_std)).sum(-1)
 
     def detach(self):
         return DiagGaussian(self.mean.detach(), self.log_std.detach())

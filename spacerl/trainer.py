@@ -217,6 +217,10 @@ class Trainer:
             return None
         return batch.n_steps - self.horizon
 
+    def _d(self, dist: Distribution, base: Distribution) -> torch.Tensor:
+        """D(s) per state: KL(π ‖ π_B) (SPEC §2), or with ``divergence=mean_kl`` that of the means only."""
+        return dist.mean_kl(base) if self.cfg.divergence == "mean_kl" else dist.kl(base)
+
     def _divergence(self, batch: Batch, old_dist: Distribution):
         """D(s_t) to the nearest baseline (by J_D), the baseline's index and its distributions."""
         if not self.baselines:
@@ -226,7 +230,7 @@ class Trainer:
             per_chunk = [self.baselines.distributions(self._obs(batch, sl)) for sl in slices]
             base_dists = [Distribution.cat([chunk[b].to(self.device) for chunk in per_chunk])
                           for b in range(len(self.baselines))]
-            per_base = [old_dist.kl(bd).double().cpu().numpy().reshape(batch.rewards.shape) for bd in base_dists]
+            per_base = [self._d(old_dist, bd).double().cpu().numpy().reshape(batch.rewards.shape) for bd in base_dists]
         max_start = self._max_start(batch)
         j_d = [episode_sums(d, batch.done, 1.0, max_start)[0].mean() if batch.done.any() else d.sum(0).mean()
                for d in per_base]
@@ -284,7 +288,7 @@ class Trainer:
         l_c = weight * (ratio * ev.advantages[1, sl]).sum()
         l_d = weight * (ratio * ev.advantages[2, sl]).sum()
         if ev.base_dist is not None and self.cfg.divergence_gradient == "both":  # the direct ∇KL term of a
-            l_d = l_d + weight * dist.kl(ev.base_dist[sl]).sum()
+            l_d = l_d + weight * self._d(dist, ev.base_dist[sl]).sum()
         return l_r, l_c, l_d
 
     def linearise(self, batch: Batch, ev: Evaluation, k: int) -> Linearisation:

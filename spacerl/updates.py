@@ -176,6 +176,13 @@ class _Problem:
 
         self._matvec = matvec
 
+    def quad(self, v) -> float:
+        """vᵀFv."""
+        if self._chol is not None:
+            w = self._chol.T @ v
+            return _dot(w, w)
+        return _dot(v, self._matvec(v))
+
     def solve(self, v):
         """F⁻¹v."""
         if self._chol is not None:
@@ -251,6 +258,18 @@ class _HalfSpace:
         return x - nu * self.linv_v, nu
 
 
+def _capped(P: _Problem, x, y, max_kl: float | None):
+    """y, or x + s·(y − x) with s < 1 so that the move's KL ½(y − x)ᵀF(y − x) is ``max_kl``
+    when it is larger (a cap on one projection step: an option beyond the paper)."""
+    if max_kl is None:
+        return y
+    move = y - x
+    kl = 0.5 * P.quad(move)
+    if kl <= max_kl:
+        return y
+    return x + math.sqrt(max_kl / kl) * move
+
+
 def _finish(P: _Problem, x, info: StepInfo, return_info: bool):
     step = P.out(x)
     return (step, info) if return_info else step
@@ -293,7 +312,7 @@ def pcpo_step(
 
 def space_step(
     g, F, delta, a, b, c, d, projection="kl", order="paper", *,
-    eps=DEFAULT_EPS, cg_iters=None, cg_tol=None, return_info=False,
+    eps=DEFAULT_EPS, cg_iters=None, cg_tol=None, return_info=False, max_divergence_kl=None,
 ):
     """SPACE: the reward step, the projection onto the region around π_B, the cost projection.
 
@@ -305,6 +324,9 @@ def space_step(
     θ^{k+2/3}. ``order="alternating"``: Theorem 5.1's order — when θ^k is inside the cost set
     but outside the divergence region (d ≤ 0 < b), project onto the cost set first and onto
     the divergence region last; otherwise divergence first and cost last (as "sequential").
+
+    ``max_divergence_kl`` (beyond the paper, default ``None``): the divergence projection's own
+    move is shortened along its direction to this KL, ½ΔᵀFΔ, when it would be larger.
     """
     delta = _check_delta(delta)
     b, d = _check_scalar(b, "b"), _check_scalar(d, "d")
@@ -321,13 +343,16 @@ def space_step(
         x = x_reward
         for half in (div, cost):
             y, nu[half.name] = half.project(x_reward)
+            if half is div:
+                y = _capped(P, x_reward, y, max_divergence_kl)
             x = x + (y - x_reward)
         applied = ("a", "c")
     else:
         chain = (cost, div) if (order == "alternating" and d <= 0 < b) else (div, cost)
         x = x_reward
         for half in chain:
-            x, nu[half.name] = half.project(x)
+            y, nu[half.name] = half.project(x)
+            x = _capped(P, x, y, max_divergence_kl) if half is div else y
         applied = tuple(h.name for h in chain)
 
     info = StepInfo(

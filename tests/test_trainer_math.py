@@ -360,3 +360,41 @@ def test_chunked_passes_equal_one_pass(tmp_path):
     assert one[3] == pytest.approx(chunked[3], rel=1e-9) and one[4] == pytest.approx(chunked[4], rel=1e-9)
     for name in ("reward", "cost", "divergence", "kl"):
         assert getattr(one[6], name) == pytest.approx(getattr(chunked[6], name), rel=1e-3, abs=1e-8)
+
+
+def test_a_divergence_of_the_means_only_drops_exactly_the_std_terms(tmp_path):
+    """divergence=mean_kl (beyond the paper): with state-independent standard deviations, KL(π ‖ π_B)
+    minus the means' part is the same constant in every state, Σ_i [log σ_B − log σ + σ²/(2σ_B²) − ½];
+    so on the same first batch J_D(kl) − J_D(mean_kl) = that constant × the episode length."""
+    from spacerl.baselines import builtin_path
+    from spacerl.checkpoint import load_policy
+    from spacerl.distributions import DiagGaussian
+
+    base, _ = load_policy(builtin_path("PointGather", "cost"))
+    log_std_b = base.log_std.detach().double()
+    log_std = torch.zeros_like(log_std_b)  # the learner's initial log std on PointGather
+    per_step = float((log_std_b - log_std + 0.5 * torch.exp(2 * (log_std - log_std_b)) - 0.5).sum())
+
+    def first_j_d(divergence):
+        result = spacerl.train("PointGather", algo="space", baseline="builtin:cost", updates=1, batch_size=600,
+                               divergence=divergence, run_dir=tmp_path / divergence, progress=False)
+        return float(result.rows[0]["divergence"])
+
+    full, means = first_j_d("kl"), first_j_d("mean_kl")
+    assert means > 0 and full - means == pytest.approx(per_step * 15, rel=1e-4)  # horizon 15, no early ends
+    p, q = DiagGaussian(torch.tensor([[0.3, -1.0]]), torch.tensor([0.2, -0.4])), DiagGaussian(
+        torch.tensor([[1.0, 0.5]]), torch.tensor([-0.7, 0.1]))
+    expected = 0.5 * ((0.3 - 1.0) ** 2 / math.exp(-1.4) + (-1.0 - 0.5) ** 2 / math.exp(0.2))
+    assert float(p.mean_kl(q)) == pytest.approx(expected, rel=1e-6)
+
+
+def test_the_projection_cap_bounds_the_kl_of_spaces_updates(tmp_path):
+    """max_divergence_kl reaches SPACE's step: with a narrow baseline the uncapped projection moves
+    the policy by far more than δ in its first update; capped, the update's KL stays near the cap."""
+    def first_kl(**cap):
+        result = spacerl.train("PointGather", algo="space", baseline="builtin:cost", updates=1, batch_size=600,
+                               line_search=False, run_dir=tmp_path / str(len(cap)), progress=False, **cap)
+        return float(result.rows[0]["kl"])
+
+    uncapped, capped = first_kl(), first_kl(max_divergence_kl=0.002)
+    assert uncapped > 0.02 and capped < 0.004

@@ -161,6 +161,32 @@ def test_space_paper_order_matches_eq10(seed, projection):
 
 @pytest.mark.parametrize("projection", ["kl", "l2"])
 @pytest.mark.parametrize("seed", range(6))
+def test_a_cap_on_the_divergence_projection_shortens_only_that_move(seed, projection):
+    """max_divergence_kl (beyond the paper): the divergence correction of Eq. 10 is scaled so that
+    ½ΔᵀFΔ equals the cap when it was larger; the reward step and the cost correction stay."""
+    rng, F, g, a, c = problem(300 + seed, n=9)
+    delta, b, d = 0.01, 0.5, rng.uniform(-0.2, 0.2)  # b > 0: outside the divergence region, a large move
+    L = F if projection == "kl" else np.eye(len(g))
+    x_r = closed_reward(F, g, delta)
+    div_move = closed_projection(x_r, a, b, L) - x_r
+    cost_move = closed_projection(x_r, c, d, L) - x_r
+    kl = 0.5 * div_move @ F @ div_move
+    assert kl > 0
+    for cap in (kl / 10, kl * 10):
+        x = space_step(g, F, delta, a, b, c, d, projection=projection, max_divergence_kl=cap)
+        scale = min(1.0, math.sqrt(cap / kl))
+        assert rel_err(x, x_r + scale * div_move + cost_move) < RTOL_EXACT
+    assert rel_err(space_step(g, F, delta, a, b, c, d, projection=projection, max_divergence_kl=kl * 10),
+                   space_step(g, F, delta, a, b, c, d, projection=projection)) < RTOL_EXACT
+    # through a Fisher-vector product (CG) and in the sequential order the cap holds as well
+    y = space_step(torch.as_tensor(g), lambda v: torch.as_tensor(F) @ v, delta, torch.as_tensor(a), b,
+                   torch.as_tensor(c), -10.0, projection=projection, order="sequential", max_divergence_kl=kl / 4)
+    move = y.numpy() - x_r
+    assert abs(0.5 * move @ F @ move - kl / 4) < 1e-6 * kl
+
+
+@pytest.mark.parametrize("projection", ["kl", "l2"])
+@pytest.mark.parametrize("seed", range(6))
 def test_space_sequential_is_the_chain_of_projections(seed, projection):
     rng, F, g, a, c = problem(100 + seed, n=7)
     delta = 0.01

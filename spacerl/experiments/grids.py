@@ -35,6 +35,10 @@ BUDGETS = {
     "paper": None,
     "quick": QUICK_BUDGETS,
 }
+#: Settings newer than the first committed runs, with the value that reproduces those runs
+#: ("auto": the task decides). Left out of a run's id at that value, so ids stay stable.
+SETTINGS_ADDED_LATER = {"network": "auto", "sampling": "auto", "env_kwargs": None, "divergence": "kl",
+                        "max_divergence_kl": None}
 TABLE2_UPDATES = 5  # Table 2 times a few updates at the paper's batch size
 
 
@@ -120,11 +124,9 @@ class RunSpec:
         for compute_only in ("updates", "torch_threads", "checkpoint_every", "device", "chunk_size",
                              "env_workers"):
             defining.pop(compute_only)
-        for implied in ("network", "sampling"):  # "auto": the task decides, so the task implies it
-            if defining.get(implied) == "auto":
-                defining.pop(implied)
-        if not defining.get("env_kwargs"):  # the environment's defaults (a setting newer than the first runs)
-            defining.pop("env_kwargs", None)
+        for name, default in SETTINGS_ADDED_LATER.items():  # at their default they define nothing new
+            if defining.get(name) == default or (default is None and not defining.get(name)):
+                defining.pop(name, None)
         digest = hashlib.sha1(json.dumps(defining, sort_keys=True).encode()).hexdigest()[:8]
         parts = [self.task, self.algo]
         if self.baseline:
