@@ -157,11 +157,36 @@ def load_baseline(spec: str | Baseline | Callable, task: str) -> Baseline:
     return PolicyBaseline(policy, spec, info)
 
 
+class WithLogStd(Baseline):
+    """A Gaussian baseline with its standard deviation replaced: N(μ_B(s), exp(log_std)²) (an
+    option beyond the paper, e.g. the learner's initial log std, so that the divergence does not
+    pull the policy's σ towards a narrow baseline's)."""
+
+    def __init__(self, base: Baseline, log_std: float):
+        self.base, self.name, self.info = base, f"{base.name} (log std {log_std:g})", getattr(base, "info", {})
+        self.log_std = float(log_std)
+
+    def distribution(self, obs):
+        dist = self.base.distribution(obs)
+        if not isinstance(dist, DiagGaussian):
+            raise SpaceRLError(f"baseline_log_std needs Gaussian baselines; {self.base.name} is {type(dist).__name__}")
+        return DiagGaussian(dist.mean, torch.full_like(dist.mean[0], self.log_std))
+
+    def check_spaces(self, observation_space, action_space):
+        self.base.check_spaces(observation_space, action_space)
+
+
 class BaselineSet:
     """One or more baselines; :meth:`divergences` gives D(s) to each, :meth:`nearest` picks one."""
 
     def __init__(self, baselines: Sequence[Baseline]):
         self.baselines = list(baselines)
+
+    def with_log_std(self, log_std: float | None) -> "BaselineSet":
+        """The same baselines with their Gaussian log std replaced by ``log_std`` (``None``: as they are)."""
+        if log_std is None:
+            return self
+        return BaselineSet([WithLogStd(b, log_std) for b in self.baselines])
 
     def __len__(self):
         return len(self.baselines)

@@ -101,6 +101,8 @@ class TrainConfig:
     h_c: float | None = _help("constraint threshold h_C on J_C (Table 1)")
     divergence: str = _help("D(s): kl, KL(π ‖ π_B) (the paper's); mean_kl, beyond the paper: the KL of the "
                             "action means only, Σ(μ − μ_B)²/(2σ_B²), which leaves the policy's std alone", "kl")
+    baseline_log_std: float | None = _help("beyond the paper: replace the Gaussian baselines' log std by this "
+                                           "value (e.g. 0, the learner's initial on most tasks); default: theirs")
     max_divergence_kl: float | None = _help("beyond the paper: the largest KL of SPACE's divergence projection in "
                                             "one update (default none: the paper's, uncapped)")
     divergence_gradient: str = _help("both: score-function + direct gradient of the KL term in a; score: "
@@ -190,6 +192,8 @@ class TrainConfig:
                 bad(name, "choose kl or l2")
         if self.space_order not in ("paper", "sequential", "alternating"):
             bad("space_order", "choose paper, sequential or alternating")
+        if self.baseline_log_std is not None and not (_is_number(self.baseline_log_std) and abs(self.baseline_log_std) <= 20):
+            bad("baseline_log_std", "must be a number between -20 and 20 (or null: the baselines' own)")
         if self.divergence not in ("kl", "mean_kl"):
             bad("divergence", "choose kl or mean_kl")
         if self.max_divergence_kl is not None and not (_is_number(self.max_divergence_kl) and self.max_divergence_kl > 0):

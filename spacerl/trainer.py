@@ -99,7 +99,7 @@ class Trainer:
         self.sampler = Sampler(self.env, n_steps, in_workers=in_workers)
 
         obs_space, act_space = self.env.observation_space, self.env.action_space
-        self.baselines = baselines
+        self.baselines = baselines = baselines.with_log_std(cfg.baseline_log_std)
         baselines.check_spaces(obs_space, act_space)
         self.chunk = cfg.chunk_size or default_chunk(tuple(obs_space.shape))
 

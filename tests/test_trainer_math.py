@@ -398,3 +398,21 @@ def test_the_projection_cap_bounds_the_kl_of_spaces_updates(tmp_path):
 
     uncapped, capped = first_kl(), first_kl(max_divergence_kl=0.002)
     assert uncapped > 0.02 and capped < 0.004
+
+
+def test_baselines_with_the_learners_log_std_leave_only_the_means_in_the_divergence(tmp_path):
+    """baseline_log_std=0 (beyond the paper): π_B's σ becomes the learner's initial one, so the KL
+    of the first update is exactly the means' part: J_D(kl) = J_D(mean_kl), both with σ_B = 1."""
+    def first_j_d(**settings):
+        result = spacerl.train("PointGather", algo="space", baseline="builtin:cost", updates=1, batch_size=600,
+                               baseline_log_std=0.0, run_dir=tmp_path / "-".join(settings.values() or ["kl"]),
+                               progress=False, **settings)
+        return float(result.rows[0]["divergence"])
+
+    full, means = first_j_d(), first_j_d(divergence="mean_kl")
+    assert full > 0 and full == pytest.approx(means, rel=1e-6)
+    from spacerl.baselines import load_baseline
+
+    base = BaselineSet([load_baseline("builtin:cost", "PointGather")]).with_log_std(0.0).baselines[0]
+    dist = base.distribution(torch.zeros(3, 29))
+    assert torch.equal(dist.log_std, torch.zeros(3, 2))

@@ -38,7 +38,7 @@ BUDGETS = {
 #: Settings newer than the first committed runs, with the value that reproduces those runs
 #: ("auto": the task decides). Left out of a run's id at that value, so ids stay stable.
 SETTINGS_ADDED_LATER = {"network": "auto", "sampling": "auto", "env_kwargs": None, "divergence": "kl",
-                        "max_divergence_kl": None}
+                        "max_divergence_kl": None, "baseline_log_std": None}
 TABLE2_UPDATES = 5  # Table 2 times a few updates at the paper's batch size
 
 
