@@ -75,6 +75,16 @@ MUTATIONS = [
     Mutation("pcpo_along_g", "spacerl/updates.py",
              "    return eta * finv_g, eta, finv_g, q", "    return eta * P.g, eta, finv_g, q",
              "PCPO/SPACE reward step along g instead of F⁻¹g"),
+    Mutation("projection_cap", "spacerl/updates.py",
+             "return x + math.sqrt(max_kl / kl) * move", "return x + (max_kl / kl) * move",
+             "the projection cap scales the move by the KL ratio, not its square root"),
+    Mutation("mean_kl_scale", "spacerl/distributions.py",
+             "return 0.5 * ((self.mean - other.mean) ** 2 * torch.exp(-2.0 * other.log_std)).sum(-1)",
+             "return 0.5 * ((self.mean - other.mean) ** 2).sum(-1)",
+             "the means' divergence ignores the baseline's standard deviation"),
+    Mutation("sampling_in_workers_noise", "spacerl/sampling.py",
+             "for i, g in enumerate(generators)])", "for i, g in enumerate(generators[:1] * len(generators))])",
+             "every copy of a worker-side rollout draws from the first copy's noise generator"),
 ]
 
 
