@@ -124,8 +124,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--out", required=True, help="policy file to write (.safetensors)")
     b.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     b.add_argument("--batch-size", type=positive_int, default=64, help="transitions per gradient step (default 64)")
-    b.add_argument("--std", type=number, default=0.1,
-                   help="standard deviation of the Gaussian π_B around the actor, every action dimension (default 0.1)")
+    b.add_argument("--std", type=number, default=0.05,
+                   help="standard deviation of the Gaussian π_B around the actor, every action dimension (default "
+                        "0.05: the brake snaps on above 0.1)")
     b.add_argument("--bc-weight", type=non_negative, default=0.0,
                    help="ddpg: add this weight times the behaviour-cloning loss to the actor's (default 0, plain DDPG)")
     b.add_argument("--eval-episodes", type=non_negative_int, default=0,

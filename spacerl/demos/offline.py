@@ -174,7 +174,7 @@ def _agreement(actor: GaussianCNNPolicy, demos: Demos, rows) -> float:
     return float(np.mean([snap_index(m) == a for m, a in zip(mu, demos.action[rows])]))
 
 
-def train_from_demos(dirs, algo: str, updates: int, out, seed: int = 0, batch_size: int = 64, std: float = 0.1,
+def train_from_demos(dirs, algo: str, updates: int, out, seed: int = 0, batch_size: int = 64, std: float = 0.05,
                      eval_episodes: int = 0, progress: bool = True, bc_weight: float = 0.0,
                      command: str | None = None) -> dict:
     """Learn π_B from the demonstration directories ``dirs`` and write it to ``out``; returns its info."""
