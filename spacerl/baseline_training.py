@@ -13,7 +13,7 @@ from __future__ import annotations
 import shlex
 from pathlib import Path
 
-from spacerl.baselines import BUILTIN_KINDS
+from spacerl.baselines import TRAINED_KINDS
 from spacerl.checkpoint import save_policy
 from spacerl.config import TABLE1
 from spacerl.errors import SpaceRLError
@@ -53,7 +53,7 @@ def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str
 
     from spacerl.api import train
 
-    if kind not in BUILTIN_KINDS:
+    if kind not in TRAINED_KINDS:
         raise SpaceRLError(f"unknown baseline kind {kind!r}; choose cost, reward or near")
     env_id(task)
     name = task_name(task)
