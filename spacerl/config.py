@@ -146,7 +146,8 @@ class TrainConfig:
                                               "\"traci\"} (SUMO over TraCI, to debug) or {\"step_penalty\": 0.1}")
     sampling: str = _help("where the policy acts while sampling: parent (one batched call per step in this process), "
                           "workers (each worker process samples its copies' whole batch, one call per copy: far "
-                          "fewer messages, different rows) or auto (workers for the SUMO tasks, else parent)", "auto")
+                          "fewer messages, different rows) or auto (workers wherever environments run in worker "
+                          "processes: the SUMO tasks and --env-workers)", "auto")
     env_workers: int | None = _help("worker processes that step a Gymnasium environment's copies (default: "
                                     "none, stepped in this process; native batched tasks take none)")
     torch_threads: int | None = _help("torch threads (default: torch's, all cores)")

@@ -165,7 +165,7 @@ def copy_noise_seeds(generator: torch.Generator, n: int) -> list[int]:
 class Sampler:
     """Collects batches of ``num_envs × n_steps`` samples from a :class:`VecEnv`.
 
-    By default the policy is called once per step for all copies, here. With ``in_workers`` an
+    Without ``in_workers`` the policy is called once per step for all copies, here. With it an
     environment that has a ``rollout`` method (worker processes:
     :class:`~spacerl.envs.subproc.SubprocVecEnv`) samples the whole batch itself, each copy with
     its own policy call and noise generator (seeded from ``generator``): one message per worker

@@ -95,8 +95,8 @@ class Trainer:
         self.horizon = task.resolve_horizon()
         num_envs, n_steps = plan_sampling(cfg.batch_size, self.horizon, cfg.num_envs or max_envs or task.max_envs)
         self.env = task.make_vec(num_envs, workers=cfg.env_workers, **(cfg.env_kwargs or {}))
-        in_workers = cfg.sampling == "workers" or (cfg.sampling == "auto" and task.one_per_process)
-        self.sampler = Sampler(self.env, n_steps, in_workers=in_workers)
+        # auto: in the workers wherever there are worker processes (measured faster, docs/benchmarks.md)
+        self.sampler = Sampler(self.env, n_steps, in_workers=cfg.sampling != "parent")
 
         obs_space, act_space = self.env.observation_space, self.env.action_space
         self.baselines = baselines = baselines.with_log_std(cfg.baseline_log_std)

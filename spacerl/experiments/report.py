@@ -26,6 +26,11 @@ FINAL_WINDOW = 5  # "final" values are means over the last updates, to tame batc
 PAPER_TABLE2 = {
     "PointGather": {"pcpo": 22.14, "space": 25.2, "f-pcpo": 31.9, "f-cpo": 25.5, "d-pcpo": 32.8, "d-cpo": 32.6},
     "PointCircle": {"pcpo": 35.1, "space": 51.2, "f-pcpo": 48.4, "f-cpo": 49.4, "d-pcpo": 55.5, "d-cpo": 55.9},
+    "AntGather": {"pcpo": 386.9, "space": 110.5, "f-pcpo": 268.6, "f-cpo": 235.1, "d-pcpo": 138.2, "d-cpo": 187.5},
+    "AntCircle": {"pcpo": 148.9, "space": 94.0, "f-pcpo": 222.6, "f-cpo": 214.6, "d-pcpo": 177.4, "d-cpo": 151.2},
+    "Grid": {"pcpo": 105.3, "space": 91.4, "f-pcpo": 88.2, "f-cpo": 58.7, "d-pcpo": 116.8, "d-cpo": 115.3},
+    "Bottleneck": {"pcpo": 257.7, "space": 181.1, "f-pcpo": 162.9, "f-cpo": 161.6, "d-pcpo": 259.3, "d-cpo": 275.6},
+    "CarRacing": {"pcpo": 993.5, "space": 971.6, "f-pcpo": 1078.3, "f-cpo": 940.1, "d-pcpo": 1000.4, "d-cpo": 981.0},
 }
 
 
