@@ -16,7 +16,7 @@ import sys
 from collections import OrderedDict
 from pathlib import Path
 
-TASKS = ("PointCircle", "PointGather")
+TASKS = ("PointCircle", "PointGather", "AntCircle", "AntGather", "Grid", "Bottleneck", "CarRacing")
 
 
 def load(out: Path, fig: str) -> list[dict]:

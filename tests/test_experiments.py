@@ -175,3 +175,33 @@ def test_run_ids_of_the_committed_quick_runs_are_stable():
     ids = {s.run_id for n in ("fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "table2")
            for s in expand(n, ["PointCircle", "PointGather"], 5)}
     assert len(ids) == 215 and ids <= {p.name for p in runs.iterdir()}
+
+
+def test_a_figure_on_another_task_joins_the_summary_and_commands(tmp_path):
+    """Running fig12 on a second task into the same directory keeps the first task's rows and
+    command line; running it again on the same task replaces them (table2.md likewise)."""
+    from spacerl.experiments.report import _merge_commands, _merge_summary, table2_markdown
+    from spacerl.io import atomic_write_csv
+
+    def row(exp, task, secs=1.0):
+        return {c: "" for c in SUMMARY_COLUMNS} | {"experiment": exp, "task": task, "algo": "space", "seed": 0,
+                                                   "samples_per_update": 100, "seconds_per_update": secs,
+                                                   "sample_seconds": secs / 2, "train_seconds": secs / 2}
+
+    path = tmp_path / "summary.csv"
+    atomic_write_csv(path, SUMMARY_COLUMNS, [row("fig12", "PointCircle"), row("fig11", "PointCircle"),
+                                             row("table2", "PointCircle", 2.0)])
+    merged = _merge_summary(path, "fig12", [row("fig12", "AntCircle")], ["AntCircle"])
+    assert sorted((r["experiment"], r["task"]) for r in merged) == [
+        ("fig11", "PointCircle"), ("fig12", "AntCircle"), ("fig12", "PointCircle"), ("table2", "PointCircle")]
+    again = _merge_summary(path, "fig12", [row("fig12", "PointCircle", 9.0)], ["PointCircle"])
+    assert [float(r["seconds_per_update"]) for r in again if r["experiment"] == "fig12"] == [9.0]
+    md = table2_markdown([r for r in merged if r["experiment"] == "table2"] + [row("table2", "AntCircle", 3.0)])
+    assert "| PointCircle | space | 100 |" in md and "| AntCircle | space | 100 |" in md
+    commands = tmp_path / "commands.txt"
+    commands.write_text("spacerl experiment fig12 --tasks PointCircle,PointGather --seeds 5 --out x\n")
+    text = _merge_commands(commands, "fig12", "spacerl experiment fig12 --tasks AntCircle --seeds 5 --out x")
+    assert text.count("fig12") == 2
+    commands.write_text(text)
+    text = _merge_commands(commands, "fig12", "spacerl experiment fig12 --tasks AntCircle --seeds 3 --out x")
+    assert text.count("fig12") == 2 and "--seeds 3" in text and "PointGather" in text

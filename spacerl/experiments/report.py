@@ -74,24 +74,35 @@ SUMMARY = "summary.csv"
 COMMANDS = "commands.txt"
 
 
-def _merge_summary(path: Path, name: str, rows: list[dict]) -> list[dict]:
-    """The rows of every experiment already in ``path`` but ``name``, then ``name``'s, in
-    the order of :data:`EXPERIMENTS`."""
+def _merge_summary(path: Path, name: str, rows: list[dict], tasks: Sequence[str]) -> list[dict]:
+    """The rows already in ``path`` except those of experiment ``name`` on ``tasks``, then the
+    new ones, in the order of :data:`EXPERIMENTS` (a figure run on another task adds to it)."""
     from spacerl.io import read_csv
 
+    tasks = set(tasks)
     old = []
     if path.is_file():
         try:
-            old = [r for r in read_csv(path) if r.get("experiment") != name]
+            old = [r for r in read_csv(path) if r.get("experiment") != name or r.get("task") not in tasks]
         except (OSError, UnicodeDecodeError, ValueError):
             old = []  # a damaged summary is rebuilt from the runs of the experiments run from now on
     order = {n: i for i, n in enumerate(EXPERIMENTS)}
     return sorted(old + rows, key=lambda r: order.get(r.get("experiment"), len(order)))
 
 
+def _command_key(line: str) -> tuple:
+    """(experiment, --tasks) of a recorded command line."""
+    words = line.split()
+    tasks = words[words.index("--tasks") + 1] if "--tasks" in words[:-1] else ""
+    return (words[2:3] or [""])[0], tasks
+
+
 def _merge_commands(path: Path, name: str, command: str) -> str:
+    """One line per experiment and task list: ``command`` replaces the line of the same
+    experiment on the same tasks, and joins those on other tasks."""
     lines = path.read_text().splitlines() if path.is_file() else []
-    keep = [ln for ln in lines if ln.split()[2:3] != [name]]
+    key = _command_key(command) if command else (name, None)
+    keep = [ln for ln in lines if _command_key(ln) != key]
     if command:
         keep.append(command)
     order = {n: i for i, n in enumerate(EXPERIMENTS)}
@@ -105,12 +116,13 @@ def write_outputs(name: str, specs: Sequence[RunSpec], out_dir: Path, command: s
     and the command in ``commands.txt``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = summarise(specs, out_dir)
-    atomic_write_csv(out_dir / SUMMARY, SUMMARY_COLUMNS, _merge_summary(out_dir / SUMMARY, name, rows))
+    merged = _merge_summary(out_dir / SUMMARY, name, rows, list(OrderedDict.fromkeys(s.task for s in specs)))
+    atomic_write_csv(out_dir / SUMMARY, SUMMARY_COLUMNS, merged)
     atomic_write_text(out_dir / COMMANDS, _merge_commands(out_dir / COMMANDS, name, command))
     written = [out_dir / SUMMARY]
     if name == "table2":
         path = out_dir / "table2.md"
-        atomic_write_text(path, table2_markdown(rows))
+        atomic_write_text(path, table2_markdown([r for r in merged if r.get("experiment") == "table2"]))
         return written + [path]
     for task in OrderedDict.fromkeys(s.task for s in specs):
         runs = {out_dir / RUNS / s.run_id: s.label for s in specs
@@ -131,9 +143,12 @@ def write_outputs(name: str, specs: Sequence[RunSpec], out_dir: Path, command: s
 
 
 def table2_markdown(rows: list[dict]) -> str:
-    """Seconds per update by task and algorithm (mean ± std over runs), next to the paper's."""
+    """Seconds per update by task and algorithm (mean ± std over runs), next to the paper's.
+    ``rows`` are summary rows, fresh or read back from summary.csv (strings)."""
+    numeric = ("seconds_per_update", "sample_seconds", "train_seconds")
     by = OrderedDict()
     for r in rows:
+        r = {**r, **{k: float(r[k]) for k in numeric}, "samples_per_update": int(float(r["samples_per_update"]))}
         by.setdefault((r["task"], r["algo"]), []).append(r)
     lines = [
         "| task | algorithm | samples/update | sampling s | update s | total s/update (mean ± std) | runs | paper s/update |",
