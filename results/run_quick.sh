@@ -1,10 +1,18 @@
 #!/usr/bin/env bash
-# The commands that produced results/quick (the quick budget: 100 updates of 10,000 samples,
-# 5 seeds, both point tasks). Figures share run directories in results/quick/runs; Table 2 is
-# timed last with one run at a time so that runs do not compete for the cores.
+# The commands that produced results/quick and results/table2. Every command is resumable:
+# finished runs are skipped, interrupted ones resumed, so re-running this script continues
+# where it stopped. Figures share run directories in results/quick/runs; Table 2 is timed
+# with one run at a time so that runs do not compete for the cores.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+# the point tasks at the quick budget (100 updates of 10,000 samples), 5 seeds
 for fig in fig10 fig11 fig12 fig13 fig14 fig15; do
   spacerl experiment "$fig" --tasks PointCircle,PointGather --seeds 5 --budget quick --out results/quick
 done
 spacerl experiment table2 --tasks PointCircle,PointGather --seeds 5 --out results/quick --workers 1
+# ant circle at its quick budget (150 updates of 10,000 samples), 5 seeds: fig12 and fig11 so far
+spacerl experiment fig12 --tasks AntCircle --seeds 5 --budget quick --out results/quick --workers 2
+spacerl experiment fig11 --tasks AntCircle --seeds 5 --budget quick --out results/quick --workers 2
+# Table 2 on all seven tasks: 1 seed, 3 updates per run at Table 1's batch sizes
+spacerl experiment table2 --tasks all --seeds 1 --updates 3 --out results/table2 --workers 1
+python scripts/claims.py results/quick > results/quick/claims.md

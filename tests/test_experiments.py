@@ -160,6 +160,29 @@ def test_run_counts_as_done_only_when_its_checkpoint_is(tmp_path):
     with open(run / "progress.csv", "a") as f:
         f.write(",".join(rows[0].values()).replace(rows[0]["update"], "2", 1) + "\n")
     assert len(read_csv(run / "progress.csv")) == 2 and run_status(run, 2) == "partial"
+    # a committed result keeps config.json and progress.csv only: done if complete, else new
+    for heavy in run.glob("*.safetensors"):
+        heavy.unlink()
+    assert run_status(run, 2) == "done" and run_status(run, 3) == "new"
+
+
+def test_rerunning_a_committed_grid_skips_its_runs(tmp_path, capsys):
+    """The committed quick-budget runs (config.json and progress.csv only) are found done: the
+    same command on a copy of them runs nothing and leaves their rows as they are."""
+    import shutil
+    from pathlib import Path
+
+    runs = Path(__file__).resolve().parent.parent / "results" / "quick" / "runs"
+    if not runs.is_dir():
+        pytest.skip("no committed results")
+    out = tmp_path / "quick"
+    ids = {s.run_id for s in expand("fig12", ["PointGather"], 5)}
+    for run_id in ids:
+        shutil.copytree(runs / run_id, out / "runs" / run_id)
+    before = {i: (out / "runs" / i / "progress.csv").read_text() for i in ids}
+    assert main(["experiment", "fig12", "--tasks", "PointGather", "--seeds", "5", "--out", str(out)]) == 0
+    assert "10 runs: 10 skipped" in capsys.readouterr().out
+    assert before == {i: (out / "runs" / i / "progress.csv").read_text() for i in ids}
 
 
 def test_run_ids_of_the_committed_quick_runs_are_stable():

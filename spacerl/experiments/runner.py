@@ -31,13 +31,29 @@ RUNS = "runs"
 
 def run_status(run_dir: Path, updates: int) -> str:
     """``"done"`` (its checkpoint is at ``updates`` or beyond), ``"partial"`` (a checkpoint to
-    resume from) or ``"new"``."""
+    resume from) or ``"new"``. A **committed result** — config.json and a progress.csv with
+    ``updates`` rows but no checkpoint (results/ keeps only those two files) — is done too, so
+    re-running a committed grid skips it instead of starting it over; with fewer rows and no
+    checkpoint it is new."""
     from spacerl.checkpoint import checkpoint_update
 
-    done = checkpoint_update(run_dir / "checkpoint.safetensors")
-    if done is None or not (run_dir / "config.json").is_file():
+    if not (run_dir / "config.json").is_file():
         return "new"
+    done = checkpoint_update(run_dir / "checkpoint.safetensors")
+    if done is None:
+        return "done" if _logged_updates(run_dir) >= updates else "new"
     return "done" if done >= updates else "partial"
+
+
+def _logged_updates(run_dir: Path) -> int:
+    """The last update in the run's progress.csv (0 if none or unreadable)."""
+    from spacerl.io import read_csv
+
+    try:
+        rows = read_csv(run_dir / "progress.csv")
+        return int(rows[-1]["update"]) if rows else 0
+    except (OSError, UnicodeDecodeError, ValueError, KeyError):
+        return 0
 
 
 class RunLock:
