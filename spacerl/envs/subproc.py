@@ -81,9 +81,10 @@ def _worker(conn, env_fn: Callable[[], gym.Env], n: int, restart_on: tuple[str, 
             pass
 
 
-def _rollout(conn, vec: SerialVecEnv, policy, seeds, n_steps: int, noise_seeds) -> tuple:
-    """Sample ``n_steps`` of this worker's copies with ``policy`` (one call and one noise
-    generator per copy); a heartbeat goes to the parent every few seconds."""
+def _rollout(conn, vec: SerialVecEnv, policy_bytes: bytes, seeds, n_steps: int, noise_seeds) -> tuple:
+    """Sample ``n_steps`` of this worker's copies with the pickled policy (one call and one
+    noise generator per copy); a heartbeat goes to the parent every few seconds."""
+    import pickle
     import time
 
     import torch
@@ -91,6 +92,7 @@ def _rollout(conn, vec: SerialVecEnv, policy, seeds, n_steps: int, noise_seeds) 
     from spacerl.sampling import per_copy_actions, run_rollout
 
     torch.set_num_threads(1)
+    policy = pickle.loads(policy_bytes)
     act = per_copy_actions(policy, [torch.Generator().manual_seed(int(s)) for s in noise_seeds])
     last = [time.monotonic()]
 
@@ -291,11 +293,11 @@ class SubprocVecEnv(VecEnv):
 
             policy = copy.deepcopy(policy).to("cpu")
         try:
-            pickle.dumps(policy)
+            blob = pickle.dumps(policy)  # once, for every worker
         except Exception:  # e.g. a heuristic baseline holding a lambda: sampled step by step instead
             return None
         self._seeds = None  # the copies' episodes are the rollout's; step() needs a reset first
-        args = [(policy, [int(seeds[i]) for i in b], int(n_steps), [int(noise_seeds[i]) for i in b]) for b in self._blocks]
+        args = [(blob, [int(seeds[i]) for i in b], int(n_steps), [int(noise_seeds[i]) for i in b]) for b in self._blocks]
         parts = self._gather(range(self.num_workers), "rollout", args)
         fields = [np.concatenate([p[k] for p in parts], axis=1) for k in range(6)]
         finals = np.concatenate([p[6] for p in parts])

@@ -72,9 +72,9 @@ def _methods(name: str, task: str) -> list[Method]:
             Method("d-CPO", "d-cpo", base),
         ]
     if name == "fig11":  # the figure's baseline and each other shipped kind (car-racing: what ships)
-        from spacerl.baselines import BUILTIN_KINDS, builtin_path
+        from spacerl.baselines import TRAINED_KINDS, builtin_path
 
-        others = [k for k in BUILTIN_KINDS if k != kind and k in ("cost", "reward", "near") and builtin_path(task, k).is_file()]
+        others = [k for k in TRAINED_KINDS if k != kind and builtin_path(task, k).is_file()]
         return [space] + [Method(f"SPACE (π_B^{k})", "space", f"builtin:{k}") for k in others]
     if name == "fig12":
         return [Method("SPACE, dynamic h_D", "space", base),
