@@ -145,6 +145,41 @@ def simple(out, fig, title):
             summary_table(rows, task)
 
 
+def _col(rows, column):
+    return [float(r[column]) if r[column] not in ("", "nan") else math.nan for r in rows]
+
+
+def projection_account(out):
+    """Per SPACE run: what its divergence projection did (issue 14's mechanism, seed by seed).
+
+    "acted" counts the updates whose divergence multiplier ν_a is positive: the projection
+    onto the divergence set moved the policy.
+    """
+    runs = [r for fig in ("fig10", "options") for r in load(out, fig) if r["algo"] == "space"]
+    runs = list({r["run_id"]: r for r in runs}.values())
+    if not runs:
+        return
+    print("## SPACE's divergence projection, run by run\n")
+    print("Entropy of the policy at updates 1, 10 and the last; the mean KL of updates 1–10 (δ is the trust "
+          "region); in how many updates the divergence projection acted (ν_a > 0) in updates 1–10, 11–200 and "
+          "201–end; h_D at update 100 and at the end against the final J_D.\n")
+    cells = []
+    for r in sorted(runs, key=lambda r: (r["task"], r["method"], int(r["seed"]))):
+        rows = progress(out, r["run_id"])
+        ent, kl, nu, hd = _col(rows, "entropy"), _col(rows, "kl"), _col(rows, "nu_a"), _col(rows, "h_d")
+        acted = [sum(v > 0 for v in nu[a:b]) for a, b in ((0, 10), (10, 200), (200, len(nu)))]
+        spans = [len(nu[a:b]) for a, b in ((0, 10), (10, 200), (200, len(nu)))]
+        cells.append([r["task"], r["method"], r["seed"], len(rows),
+                      " → ".join(f"{e:.2f}" for e in (ent[0], ent[min(9, len(ent) - 1)], ent[-1])),
+                      f"{statistics.mean(kl[:10]):.3g}",
+                      " / ".join(f"{a}/{n}" for a, n in zip(acted, spans)),
+                      f"{hd[min(99, len(hd) - 1)]:.3g} → {hd[-1]:.3g}", f"{float(r['final_divergence']):.3g}",
+                      f"{float(r['final_return_discounted']):.3g}", f"{float(r['final_cost']):.3g}"])
+    table(cells, ["task", "method", "seed", "updates", "entropy 1 → 10 → end", "mean KL, updates 1–10",
+                  "projection acted 1–10 / 11–200 / 201–end", "h_D 100 → end", "final J_D", "final J_R",
+                  "final J_C"])
+
+
 def table2(out):
     path = out / "table2.md"
     if path.is_file():
@@ -164,6 +199,9 @@ def main(out):
     simple(out, "fig13", "Fig. 13: SPACE vs d-CPO, d-PCPO and pre-training")
     simple(out, "fig14", "Fig. 14: KL vs 2-norm projection")
     simple(out, "fig15", "Fig. 15: initial h_D^0")
+    simple(out, "options", "Beyond the paper: SPACE with a baseline σ equal to the learner's, a divergence of the "
+                           "means, a cap on the projection's KL")
+    projection_account(out)
     table2(out)
 
 

@@ -228,3 +228,19 @@ def test_a_figure_on_another_task_joins_the_summary_and_commands(tmp_path):
     commands.write_text(text)
     text = _merge_commands(commands, "fig12", "spacerl experiment fig12 --tasks AntCircle --seeds 3 --out x")
     assert text.count("fig12") == 2 and "--seeds 3" in text and "PointGather" in text
+
+
+def test_options_grid_and_methods_filter(capsys, tmp_path):
+    """The options grid (beyond the paper) has one distinct run per setting, even a setting whose
+    value is falsy (π_B's log std = 0), and shares plain SPACE's run with fig10; --methods keeps
+    only the named algorithms' methods and names an algorithm the figure lacks in one error line."""
+    options = expand("options", ["PointGather"], 3, "paper")
+    assert len({s.run_id for s in options}) == 4 * 3
+    assert {s.run_id for s in options} & {s.run_id for s in expand("fig10", ["PointGather"], 3, "paper")}
+    assert {s.settings.get("baseline_log_std") for s in options} == {None, 0.0}
+    two = expand("fig10", ["PointGather", "PointCircle"], 5, "paper", algos=["space", "pcpo"])
+    assert {s.algo for s in two} == {"space", "pcpo"} and len(two) == 2 * 2 * 5
+    assert "options" not in EXPERIMENTS  # `experiment all` is the paper's figures only
+    rc = main(["experiment", "fig10", "--methods", "space,spcae", "--out", str(tmp_path), "--dry-run"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.startswith("error:") and "spcae" in err and "Traceback" not in err

@@ -8,13 +8,15 @@ from pathlib import Path
 
 from spacerl import cli_args
 from spacerl.errors import SpaceRLError
-from spacerl.experiments.grids import BUDGETS, EXPERIMENTS, expand
+from spacerl.experiments.grids import BEYOND_PAPER, BUDGETS, EXPERIMENTS, expand
 from spacerl.tasks import TASKS
 
 
 def add_experiment_parser(sub) -> None:
     p = sub.add_parser("experiment", help="regenerate a figure or table of the paper (runs × tasks × seeds)")
-    p.add_argument("name", choices=(*EXPERIMENTS, "all"), help="the figure or table ('all': every one)")
+    p.add_argument("name", choices=(*EXPERIMENTS, "all", *BEYOND_PAPER),
+                   help="the figure or table ('all': every one of the paper's); options: SPACE with the "
+                        "settings beyond the paper (docs/algorithms.md)")
     p.add_argument("--tasks", default="PointCircle,PointGather",
                    help="comma-separated task names, or all (the seven tasks)")
     p.add_argument("--seeds", type=cli_args.positive_int, default=5, help="number of seeds per method and task")
@@ -23,6 +25,8 @@ def add_experiment_parser(sub) -> None:
     p.add_argument("--budget", choices=tuple(BUDGETS), default="quick",
                    help="quick (per task, about an hour for one figure of 5 seeds on 2 cores: the README's "
                         "table) or paper (Table 1)")
+    p.add_argument("--methods", metavar="ALGOS",
+                   help="comma-separated algorithms: run only the figure's methods of these (e.g. space,pcpo)")
     p.add_argument("--updates", type=cli_args.positive_int, help="override the budget's number of updates")
     p.add_argument("--batch-size", type=cli_args.positive_int, help="override the budget's samples per update")
     p.add_argument("--executor", choices=("local", "ray"), default="local")
@@ -37,7 +41,8 @@ def add_experiment_parser(sub) -> None:
 def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, budget: str = "quick",
                    updates: int | None = None, batch_size: int | None = None, executor: str = "local",
                    ray_address: str | None = None, workers: int | None = None, command: str = "",
-                   first_seed: int = 0, retries: int = 2, results: list | None = None) -> dict:
+                   first_seed: int = 0, retries: int = 2, results: list | None = None,
+                   algos: list[str] | None = None) -> dict:
     """Run experiment ``name`` (or ``"all"``) and write its outputs; returns {name: written paths}.
 
     ``results``, if given, receives one dict per run (its status, and error and log path for a
@@ -52,7 +57,7 @@ def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, bud
         raise SpaceRLError("--ray-address needs --executor ray")
     out = Path(out)
     names = EXPERIMENTS if name == "all" else (name,)
-    grids = {n: expand(n, tasks, seeds, budget, updates, batch_size, first_seed) for n in names}
+    grids = {n: expand(n, tasks, seeds, budget, updates, batch_size, first_seed, algos) for n in names}
     unique = list({s.run_id: s for specs in grids.values() for s in specs}.values())
     out.mkdir(parents=True, exist_ok=True)
     desc = f"{name}: runs"
@@ -70,6 +75,8 @@ def command_line(args) -> str:
     parts = ["spacerl", "experiment", args.name, "--tasks", args.tasks, "--seeds", str(args.seeds)]
     if args.first_seed:
         parts += ["--first-seed", str(args.first_seed)]
+    if args.methods:
+        parts += ["--methods", args.methods]
     parts += ["--budget", args.budget]
     for flag, value in (("--updates", args.updates), ("--batch-size", args.batch_size)):
         if value is not None:
@@ -89,10 +96,11 @@ def cmd_experiment(args) -> int:
     if not tasks:
         raise SpaceRLError("--tasks is empty")
     cli_args.check_output(args.out, "output directory", is_dir=True)
+    algos = [a.strip() for a in args.methods.split(",") if a.strip()] if args.methods else None
     if args.dry_run:
         names = EXPERIMENTS if args.name == "all" else (args.name,)
         specs = {s.run_id: s for n in names for s in expand(n, tasks, args.seeds, args.budget, args.updates,
-                                                           args.batch_size, args.first_seed)}
+                                                           args.batch_size, args.first_seed, algos)}
         for s in specs.values():
             print(f"{s.run_id}: {s.label}, {s.updates} updates of {s.settings['batch_size']:,} samples")
         print(f"{len(specs)} runs")
@@ -103,7 +111,7 @@ def cmd_experiment(args) -> int:
     results: list[dict] = []
     written = run_experiment(args.name, tasks, args.seeds, args.out, args.budget, args.updates, args.batch_size,
                              args.executor, args.ray_address, args.workers, command=command,
-                             first_seed=args.first_seed, retries=args.retries, results=results)
+                             first_seed=args.first_seed, retries=args.retries, results=results, algos=algos)
     for paths in written.values():
         for p in paths:
             print(f"wrote {p}")

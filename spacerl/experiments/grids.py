@@ -11,12 +11,16 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass, field
+from typing import Sequence
 
 from spacerl.config import TABLE1
 from spacerl.errors import SpaceRLError
 from spacerl.tasks import TASKS
 
 EXPERIMENTS = ("fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "table2")
+#: Grids beyond the paper (not part of ``all``): "options" is SPACE guided by the figure
+#: baseline with each of the settings the paper leaves open (docs/algorithms.md, issue 14).
+BEYOND_PAPER = ("options",)
 
 #: Budgets: "paper" is Table 1's (updates and batch size per task); "quick" is, per task, what
 #: lets one figure's grid of 5 seeds (fig10: 35 runs) finish in about an hour on a 2-core
@@ -87,7 +91,16 @@ def _methods(name: str, task: str) -> list[Method]:
                 Method("SPACE, 2-norm projection", "space", base, {"projection": "l2"})]
     if name == "fig15":
         return [Method(f"SPACE, h_D^0 = {h:g}", "space", base, {"hd0": float(h)}) for h in (1, 5, 25)]
-    raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS)}")
+    if name == "options":  # beyond the paper: what it leaves open about the baseline's σ and the step
+        preset = TABLE1[task]
+        return [space,
+                Method(f"SPACE, π_B's log std = {preset.init_log_std:g} (beyond the paper)", "space", base,
+                       {"baseline_log_std": float(preset.init_log_std)}),
+                Method("SPACE, divergence of the means (beyond the paper)", "space", base,
+                       {"divergence": "mean_kl"}),
+                Method(f"SPACE, projection KL ≤ δ = {preset.delta:g} (beyond the paper)", "space", base,
+                       {"max_divergence_kl": float(preset.delta)})]
+    raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS + BEYOND_PAPER)}")
 
 
 @dataclass(frozen=True)
@@ -125,7 +138,7 @@ class RunSpec:
                              "env_workers"):
             defining.pop(compute_only)
         for name, default in SETTINGS_ADDED_LATER.items():  # at their default they define nothing new
-            if defining.get(name) == default or (default is None and not defining.get(name)):
+            if defining.get(name) == default or (default is None and defining.get(name) in (None, {}, [])):
                 defining.pop(name, None)
         digest = hashlib.sha1(json.dumps(defining, sort_keys=True).encode()).hexdigest()[:8]
         parts = [self.task, self.algo]
@@ -137,10 +150,11 @@ class RunSpec:
 
 
 def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updates: int | None = None,
-           batch_size: int | None = None, first_seed: int = 0) -> list[RunSpec]:
-    """The runs of experiment ``name``: methods × tasks × seeds (first_seed … first_seed + seeds − 1)."""
-    if name not in EXPERIMENTS:
-        raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS)}")
+           batch_size: int | None = None, first_seed: int = 0, algos: Sequence[str] | None = None) -> list[RunSpec]:
+    """The runs of experiment ``name``: methods × tasks × seeds (first_seed … first_seed + seeds − 1);
+    with ``algos``, only the methods of those algorithms (e.g. fig10's SPACE and PCPO)."""
+    if name not in EXPERIMENTS + BEYOND_PAPER:
+        raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS + BEYOND_PAPER)}")
     if budget not in BUDGETS:
         raise SpaceRLError(f"unknown budget {budget!r}; choose quick or paper")
     if seeds < 1:
@@ -160,7 +174,14 @@ def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updat
             n_updates, batch = QUICK_BUDGETS.get(task, (100, 10_000))
         n_updates = updates or n_updates
         batch = batch_size or batch
-        for method in _methods(name, task):
+        methods = _methods(name, task)
+        if algos:
+            unknown = sorted(set(algos) - {m.algo for m in methods})
+            if unknown:
+                raise SpaceRLError(f"{name} has no method of algorithm {', '.join(unknown)}; its algorithms are "
+                                   f"{', '.join(dict.fromkeys(m.algo for m in methods))}")
+            methods = [m for m in methods if m.algo in algos]
+        for method in methods:
             settings = dict(method.settings, batch_size=batch)
             for seed in range(first_seed, first_seed + seeds):
                 specs.append(RunSpec(name, method.label, task, method.algo, method.baseline, seed, n_updates, settings))
