@@ -244,3 +244,25 @@ def test_options_grid_and_methods_filter(capsys, tmp_path):
     rc = main(["experiment", "fig10", "--methods", "space,spcae", "--out", str(tmp_path), "--dry-run"])
     err = capsys.readouterr().err
     assert rc == 2 and err.startswith("error:") and "spcae" in err and "Traceback" not in err
+
+
+def test_methods_filter_runs_and_claims_script_accounts_for_the_projection(tmp_path):
+    """fig10 with --methods space,pcpo runs only those two; scripts/claims.py then reports, run by
+    run, in how many updates SPACE's divergence projection acted, matching the run's ν_a column."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = tmp_path / "paper"
+    assert main(["experiment", "fig10", "--tasks", "PointGather", "--methods", "space,pcpo", "--updates", "3",
+                 "--batch-size", "300", "--seeds", "1", "--out", str(out), "--workers", "1"]) == 0
+    rows = read_summary(out / "summary.csv")
+    assert sorted(r["algo"] for r in rows) == ["pcpo", "space"]
+    assert "--methods space,pcpo" in (out / "commands.txt").read_text()
+    script = Path(__file__).resolve().parent.parent / "scripts" / "claims.py"
+    text = subprocess.run([sys.executable, str(script), str(out)], capture_output=True, text=True, check=True).stdout
+    line = next(ln for ln in text.splitlines() if ln.startswith("| PointGather | SPACE (π_B^cost) | 0 | 3 |"))
+    space = next(r for r in rows if r["algo"] == "space")
+    nu = [float(r["nu_a"]) for r in read_summary(out / "runs" / space["run_id"] / "progress.csv")]
+    assert f"| {sum(v > 0 for v in nu)}/3 / 0/0 / 0/0 |" in line
+    assert "PCPO" not in text.split("run by run")[1]  # the account is of SPACE's runs only
