@@ -13,6 +13,10 @@ spacerl experiment table2 --tasks PointCircle,PointGather --seeds 5 --out result
 # ant circle at its quick budget (150 updates of 10,000 samples), 5 seeds: fig12 and fig11 so far
 spacerl experiment fig12 --tasks AntCircle --seeds 5 --budget quick --out results/quick --workers 2
 spacerl experiment fig11 --tasks AntCircle --seeds 5 --budget quick --out results/quick --workers 2
+# the traffic tasks' fig14 (KL vs 2-norm projection) and ant gather's fig11, at their quick budgets
+spacerl experiment fig14 --tasks Grid --seeds 5 --budget quick --out results/quick --workers 2
+spacerl experiment fig14 --tasks Bottleneck --seeds 5 --budget quick --out results/quick --workers 2
+spacerl experiment fig11 --tasks AntGather --seeds 5 --budget quick --out results/quick --workers 2
 # Table 2 on all seven tasks: 1 seed, 3 updates per run at Table 1's batch sizes
 spacerl experiment table2 --tasks all --seeds 1 --updates 3 --out results/table2 --workers 1
 python scripts/claims.py results/quick > results/quick/claims.md
