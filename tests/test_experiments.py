@@ -214,10 +214,10 @@ def test_a_figure_on_another_task_joins_the_summary_and_commands(tmp_path):
     path = tmp_path / "summary.csv"
     atomic_write_csv(path, SUMMARY_COLUMNS, [row("fig12", "PointCircle"), row("fig11", "PointCircle"),
                                              row("table2", "PointCircle", 2.0)])
-    merged = _merge_summary(path, "fig12", [row("fig12", "AntCircle")], ["AntCircle"])
+    merged = _merge_summary(path, [row("fig12", "AntCircle")])
     assert sorted((r["experiment"], r["task"]) for r in merged) == [
         ("fig11", "PointCircle"), ("fig12", "AntCircle"), ("fig12", "PointCircle"), ("table2", "PointCircle")]
-    again = _merge_summary(path, "fig12", [row("fig12", "PointCircle", 9.0)], ["PointCircle"])
+    again = _merge_summary(path, [row("fig12", "PointCircle", 9.0)])
     assert [float(r["seconds_per_update"]) for r in again if r["experiment"] == "fig12"] == [9.0]
     md = table2_markdown([r for r in merged if r["experiment"] == "table2"] + [row("table2", "AntCircle", 3.0)])
     assert "| PointCircle | space | 100 |" in md and "| AntCircle | space | 100 |" in md
@@ -228,6 +228,36 @@ def test_a_figure_on_another_task_joins_the_summary_and_commands(tmp_path):
     commands.write_text(text)
     text = _merge_commands(commands, "fig12", "spacerl experiment fig12 --tasks AntCircle --seeds 3 --out x")
     assert text.count("fig12") == 2 and "--seeds 3" in text and "PointGather" in text
+
+
+def test_a_subset_of_a_figure_keeps_the_other_methods_and_seeds_in_the_summary(tmp_path):
+    """A call that runs only some of a figure's methods (--methods) or seeds (--first-seed)
+    replaces those runs' rows and keeps the rest: the summary accumulates every run measured."""
+    from spacerl.experiments.report import _merge_commands, _merge_summary
+    from spacerl.io import atomic_write_csv
+
+    def row(method, seed, ret=1.0):
+        return {c: "" for c in SUMMARY_COLUMNS} | {"experiment": "fig10", "task": "AntGather", "method": method,
+                                                   "seed": seed, "run_id": f"{method}-s{seed}",
+                                                   "final_return": ret}
+
+    path = tmp_path / "summary.csv"
+    atomic_write_csv(path, SUMMARY_COLUMNS, [row(m, s) for m in ("SPACE", "PCPO", "CPO") for s in (0, 1)])
+    merged = _merge_summary(path, [row("SPACE", 1, 7.0), row("PCPO", 1, 7.0)])
+    assert sorted((r["method"], int(r["seed"])) for r in merged) == sorted(
+        (m, s) for m in ("SPACE", "PCPO", "CPO") for s in (0, 1))
+    assert sorted(float(r["final_return"]) for r in merged) == [1.0] * 4 + [7.0] * 2
+    atomic_write_csv(path, SUMMARY_COLUMNS, merged)
+    seed2 = _merge_summary(path, [row("SPACE", 2)])
+    assert len(seed2) == 7
+    commands = tmp_path / "commands.txt"
+    full = "spacerl experiment fig10 --tasks AntGather --seeds 5 --out x"
+    part = "spacerl experiment fig10 --tasks AntGather --methods space,pcpo --seeds 1 --first-seed 4 --out x"
+    commands.write_text(full + "\n")
+    text = _merge_commands(commands, "fig10", part)
+    assert text.splitlines() == [full, part]
+    commands.write_text(text)
+    assert _merge_commands(commands, "fig10", part.replace("--seeds 1", "--seeds 2")).count("--first-seed 4") == 1
 
 
 def test_options_grid_and_methods_filter(capsys, tmp_path):

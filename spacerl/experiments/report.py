@@ -74,16 +74,17 @@ SUMMARY = "summary.csv"
 COMMANDS = "commands.txt"
 
 
-def _merge_summary(path: Path, name: str, rows: list[dict], tasks: Sequence[str]) -> list[dict]:
-    """The rows already in ``path`` except those of experiment ``name`` on ``tasks``, then the
-    new ones, in the order of :data:`EXPERIMENTS` (a figure run on another task adds to it)."""
+def _merge_summary(path: Path, rows: list[dict]) -> list[dict]:
+    """The rows already in ``path`` except those of the runs in ``rows`` (same experiment, task and
+    run), then the new ones, in the order of :data:`EXPERIMENTS`: a figure run on another task, on
+    only some of its methods (``--methods``) or on other seeds adds to the summary."""
     from spacerl.io import read_csv
 
-    tasks = set(tasks)
+    new = {(r.get("experiment"), r.get("task"), str(r.get("run_id", ""))) for r in rows}
     old = []
     if path.is_file():
         try:
-            old = [r for r in read_csv(path) if r.get("experiment") != name or r.get("task") not in tasks]
+            old = [r for r in read_csv(path) if (r.get("experiment"), r.get("task"), r.get("run_id", "")) not in new]
         except (OSError, UnicodeDecodeError, ValueError):
             old = []  # a damaged summary is rebuilt from the runs of the experiments run from now on
     order = {n: i for i, n in enumerate(EXPERIMENTS)}
@@ -91,15 +92,19 @@ def _merge_summary(path: Path, name: str, rows: list[dict], tasks: Sequence[str]
 
 
 def _command_key(line: str) -> tuple:
-    """(experiment, --tasks) of a recorded command line."""
+    """(experiment, --tasks, --methods, --first-seed) of a recorded command line: the part of the
+    grid it ran (a call on other methods or seeds of the same figure is another line)."""
     words = line.split()
-    tasks = words[words.index("--tasks") + 1] if "--tasks" in words[:-1] else ""
-    return (words[2:3] or [""])[0], tasks
+
+    def option(name: str) -> str:
+        return words[words.index(name) + 1] if name in words[:-1] else ""
+
+    return (words[2:3] or [""])[0], option("--tasks"), option("--methods"), option("--first-seed")
 
 
 def _merge_commands(path: Path, name: str, command: str) -> str:
-    """One line per experiment and task list: ``command`` replaces the line of the same
-    experiment on the same tasks, and joins those on other tasks."""
+    """One line per part of a grid: ``command`` replaces the line of the same experiment on the
+    same tasks, methods and first seed, and joins the others."""
     lines = path.read_text().splitlines() if path.is_file() else []
     key = _command_key(command) if command else (name, None)
     keep = [ln for ln in lines if _command_key(ln) != key]
@@ -111,12 +116,12 @@ def _merge_commands(path: Path, name: str, command: str) -> str:
 
 
 def write_outputs(name: str, specs: Sequence[RunSpec], out_dir: Path, command: str) -> list[Path]:
-    """Into ``out_dir``: ``summary.csv`` (this experiment's rows replace its earlier ones; the
-    other experiments' stay), the figure per task as ``<name>_<task>.png`` (or ``table2.md``),
+    """Into ``out_dir``: ``summary.csv`` (these runs' rows replace their earlier ones; the other
+    runs' stay), the figure per task as ``<name>_<task>.png`` (or ``table2.md``),
     and the command in ``commands.txt``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = summarise(specs, out_dir)
-    merged = _merge_summary(out_dir / SUMMARY, name, rows, list(OrderedDict.fromkeys(s.task for s in specs)))
+    merged = _merge_summary(out_dir / SUMMARY, rows)
     atomic_write_csv(out_dir / SUMMARY, SUMMARY_COLUMNS, merged)
     atomic_write_text(out_dir / COMMANDS, _merge_commands(out_dir / COMMANDS, name, command))
     written = [out_dir / SUMMARY]
