@@ -75,6 +75,15 @@ def summary_table(rows, task, extra=()):
     table(out_rows, ["method", "final J_R", "final J_C", "final J_D", "cumulative cost", "J_C ≤ h_C at the end"])
 
 
+#: J_R levels at which SPEC §6 states a claim about cumulative cost (car-racing: 3× fewer at 40)
+CLAIM_LEVELS = {"CarRacing": 40.0}
+
+
+def gain(new, old):
+    """``new`` relative to ``old`` as a fraction of ``|old|`` (sign-correct when rewards are negative)."""
+    return (new - old) / abs(old) if old else float("nan")
+
+
 def fig10(out):
     rows = load(out, "fig10")
     if not rows:
@@ -93,6 +102,8 @@ def fig10(out):
                   for m, rs in groups.items()}
         space = next((m for m in curves if m.startswith("SPACE")), None)
         levels = [("the lowest best mean J_R of all methods", min(max(c[0]) for c in curves.values()))]
+        if task in CLAIM_LEVELS:
+            levels.append(("the level the paper names", CLAIM_LEVELS[task]))
         if space:
             final = statistics.mean(curves[space][0][-5:])
             levels.append(("90 % of SPACE's final mean J_R", 0.9 * final))
@@ -112,7 +123,7 @@ def ratios(out):
     if not rows:
         return
     print("## SPACE against each method of Fig. 10 (the main paper's summary claim)\n")
-    cells, cost_ratios, reward_gains = [], [], []
+    cells, pairs = [], []
     for task in TASKS:
         groups = by_method(rows, task)
         space = next((m for m in groups if m.startswith("SPACE")), None)
@@ -125,13 +136,15 @@ def ratios(out):
                 continue
             cum = ms(r["cumulative_cost"] for r in rs)[0]
             jr = ms(r["final_return_discounted"] for r in rs)[0]
-            cost_ratios.append(cum / s_cum)
-            reward_gains.append(s_jr / jr - 1)
-            cells.append([task, m, f"{cum / s_cum:.2f}×", f"{100 * (s_jr / jr - 1):+.0f} %"])
+            pairs.append((task, m, cum / s_cum, gain(s_jr, jr)))
+            cells.append([task, m, f"{cum / s_cum:.2f}×", f"{100 * gain(s_jr, jr):+.0f} %"])
     table(cells, ["task", "method", "its cumulative cost / SPACE's", "SPACE's final J_R relative to it"])
-    if cost_ratios:
-        print(f"Averages over these {len(cost_ratios)} pairs: {statistics.mean(cost_ratios):.2f}× the cumulative "
-              f"cost of SPACE, SPACE's final J_R {100 * statistics.mean(reward_gains):+.0f} %.\n")
+    for what, chosen in (("all pairs", pairs), ("PCPO, one pair per task", [p for p in pairs if p[1] == "PCPO"])):
+        if chosen:
+            tasks = sorted({p[0] for p in chosen}, key=TASKS.index)
+            print(f"Averages over {what} ({len(chosen)} pairs; tasks {', '.join(tasks)}): "
+                  f"{statistics.mean(p[2] for p in chosen):.2f}× the cumulative cost of SPACE, SPACE's final J_R "
+                  f"{100 * statistics.mean(p[3] for p in chosen):+.0f} % (relative to |J_R|).\n")
 
 
 def simple(out, fig, title):
