@@ -17,6 +17,13 @@ spacerl experiment fig11 --tasks AntCircle --seeds 5 --budget quick --out result
 spacerl experiment fig14 --tasks Grid --seeds 5 --budget quick --out results/quick --workers 2
 spacerl experiment fig14 --tasks Bottleneck --seeds 5 --budget quick --out results/quick --workers 2
 spacerl experiment fig11 --tasks AntGather --seeds 5 --budget quick --out results/quick --workers 2
+spacerl experiment fig12 --tasks AntGather --seeds 5 --budget quick --out results/quick --workers 2
+spacerl experiment fig14 --tasks AntGather --seeds 5 --budget quick --out results/quick --workers 2
+# fig10's SPACE and PCPO on the five new tasks (the main paper's averages and car-racing's
+# "3x fewer at reward 40" compare SPACE with PCPO); car-racing first, the slowest per run
+for task in CarRacing AntGather AntCircle Bottleneck Grid; do
+  spacerl experiment fig10 --tasks "$task" --methods space,pcpo --seeds 5 --budget quick --out results/quick --workers 2
+done
 # Table 2 on all seven tasks: 1 seed, 3 updates per run at Table 1's batch sizes
 spacerl experiment table2 --tasks all --seeds 1 --updates 3 --out results/table2 --workers 1
 python scripts/claims.py results/quick > results/quick/claims.md
