@@ -106,7 +106,7 @@ def fig10(out):
             levels.append(("the level the paper names", CLAIM_LEVELS[task]))
         if space:
             final = statistics.mean(curves[space][0][-5:])
-            levels.append(("90 % of SPACE's final mean J_R", 0.9 * final))
+            levels.append(("SPACE's final mean J_R less 10 % of its size", final - 0.1 * abs(final)))
         for what, level in levels:
             cells = []
             for m, (jr, cum) in curves.items():
