@@ -143,8 +143,11 @@ def ratios(out):
         if chosen:
             tasks = sorted({p[0] for p in chosen}, key=TASKS.index)
             print(f"Averages over {what} ({len(chosen)} pairs; tasks {', '.join(tasks)}): "
-                  f"{statistics.mean(p[2] for p in chosen):.2f}× the cumulative cost of SPACE, SPACE's final J_R "
-                  f"{100 * statistics.mean(p[3] for p in chosen):+.0f} % (relative to |J_R|).\n")
+                  f"{statistics.mean(p[2] for p in chosen):.2f}× the cumulative cost of SPACE (geometric mean "
+                  f"{statistics.geometric_mean(p[2] for p in chosen):.2f}×; SPACE pays less in "
+                  f"{sum(p[2] > 1 for p in chosen)} of {len(chosen)}), SPACE's final J_R "
+                  f"{100 * statistics.mean(p[3] for p in chosen):+.0f} % (relative to |J_R|; median "
+                  f"{100 * statistics.median(p[3] for p in chosen):+.0f} %).\n")
 
 
 def simple(out, fig, title):
