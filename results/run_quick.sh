@@ -24,6 +24,12 @@ spacerl experiment fig14 --tasks AntGather --seeds 5 --budget quick --out result
 for task in CarRacing AntGather AntCircle Bottleneck Grid; do
   spacerl experiment fig10 --tasks "$task" --methods space,pcpo --seeds 5 --budget quick --out results/quick --workers 2
 done
+# car-racing's fig11 (only pi_B^demo ships: fig10's SPACE runs) and fig15; ant gather's fig13, fig15 and the rest of fig10
+spacerl experiment fig11 --tasks CarRacing --seeds 5 --budget quick --out results/quick --workers 2
+spacerl experiment fig15 --tasks CarRacing --seeds 5 --budget quick --out results/quick --workers 2
+spacerl experiment fig13 --tasks AntGather --seeds 5 --budget quick --out results/quick --workers 2
+spacerl experiment fig15 --tasks AntGather --seeds 5 --budget quick --out results/quick --workers 2
+spacerl experiment fig10 --tasks AntGather --seeds 5 --budget quick --out results/quick --workers 2
 # Table 2 on all seven tasks: 1 seed, 3 updates per run at Table 1's batch sizes
 spacerl experiment table2 --tasks all --seeds 1 --updates 3 --out results/table2 --workers 1
 python scripts/claims.py results/quick > results/quick/claims.md
