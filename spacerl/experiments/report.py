@@ -80,11 +80,14 @@ def _merge_summary(path: Path, rows: list[dict]) -> list[dict]:
     only some of its methods (``--methods``) or on other seeds adds to the summary."""
     from spacerl.io import read_csv
 
-    new = {(r.get("experiment"), r.get("task"), str(r.get("run_id", ""))) for r in rows}
+    def run_key(r: dict) -> tuple:
+        return r.get("experiment"), r.get("task"), str(r.get("run_id", ""))
+
+    new = {run_key(r) for r in rows}
     old = []
     if path.is_file():
         try:
-            old = [r for r in read_csv(path) if (r.get("experiment"), r.get("task"), r.get("run_id", "")) not in new]
+            old = [r for r in read_csv(path) if run_key(r) not in new]
         except (OSError, UnicodeDecodeError, ValueError):
             old = []  # a damaged summary is rebuilt from the runs of the experiments run from now on
     order = {n: i for i, n in enumerate(EXPERIMENTS)}
