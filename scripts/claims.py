@@ -108,13 +108,49 @@ def fig10(out):
             final = statistics.mean(curves[space][0][-5:])
             levels.append(("SPACE's final mean J_R less 10 % of its size", final - 0.1 * abs(final)))
         for what, level in levels:
-            cells = []
-            for m, (jr, cum) in curves.items():
-                first = next((i for i, v in enumerate(jr) if v >= level), None)
-                cells.append([m, "never" if first is None else first + 1,
-                              "–" if first is None else f"{cum[first]:.4g}"])
             print(f"Cumulative cost when the mean J_R curve first reaches {level:.3g} ({what}):\n")
-            table(cells, ["method", "update", "cumulative cost"])
+            table(cost_to_level(curves, level), ["method", "update", "cumulative cost"])
+
+
+def cost_to_level(curves, level):
+    """Per method: the first update at which its seed-mean J_R curve reaches ``level``, and the
+    seed-mean cumulative cost paid by then (``curves``: method -> (J_R curve, cumulative-cost curve))."""
+    cells = []
+    for m, (jr, cum) in curves.items():
+        first = next((i for i, v in enumerate(jr) if v >= level), None)
+        cells.append([m, "never" if first is None else first + 1, "–" if first is None else f"{cum[first]:.4g}"])
+    return cells
+
+
+#: J_R levels of the options grid's cost comparison (point gather: PCPO ends near 7.3)
+OPTION_LEVELS = (2.5, 3.5, 4.5, 5.5)
+
+
+def options(out):
+    """The options grid beside PCPO of the same seeds (from fig10): final values and cost to J_R levels."""
+    rows = load(out, "options")
+    if not rows:
+        return
+    simple(out, "options", "Beyond the paper: SPACE with a baseline σ equal to the learner's, a divergence of the "
+                           "means, a cap on the projection's KL")
+    for task in TASKS:
+        groups = by_method(rows, task)
+        if not groups:
+            continue
+        seeds = {r["seed"] for r in rows if r["task"] == task}
+        reference = [r for r in load(out, "fig10") if r["task"] == task and r["algo"] == "pcpo" and r["seed"] in seeds]
+        if reference:
+            groups[reference[0]["method"] + " (fig10, the same seeds)"] = reference
+        curves = {m: (mean_curve(out, rs, "return_discounted"), mean_curve(out, rs, "cumulative_cost"))
+                  for m, rs in groups.items()}
+        counts = ", ".join(f"{m}: {len(rs)}" for m, rs in groups.items())
+        print(f"{task}: cumulative cost when the seed-mean J_R curve first reaches a level (seeds per method: "
+              f"{counts}):\n")
+        cells = []
+        for m in curves:
+            reached = [cost_to_level({m: curves[m]}, level)[0] for level in OPTION_LEVELS]
+            cells.append([m] + [f"{c[2]} (update {c[1]})" if c[1] != "never" else "never" for c in reached])
+        table(cells, ["method"] + [f"J_R {level:g}" for level in OPTION_LEVELS])
 
 
 def ratios(out):
@@ -215,8 +251,7 @@ def main(out):
     simple(out, "fig13", "Fig. 13: SPACE vs d-CPO, d-PCPO and pre-training")
     simple(out, "fig14", "Fig. 14: KL vs 2-norm projection")
     simple(out, "fig15", "Fig. 15: initial h_D^0")
-    simple(out, "options", "Beyond the paper: SPACE with a baseline σ equal to the learner's, a divergence of the "
-                           "means, a cap on the projection's KL")
+    options(out)
     projection_account(out)
     table2(out)
 

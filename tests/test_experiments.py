@@ -296,3 +296,18 @@ def test_methods_filter_runs_and_claims_script_accounts_for_the_projection(tmp_p
     nu = [float(r["nu_a"]) for r in read_summary(out / "runs" / space["run_id"] / "progress.csv")]
     assert f"| {sum(v > 0 for v in nu)}/3 / 0/0 / 0/0 |" in line
     assert "PCPO" not in text.split("run by run")[1]  # the account is of SPACE's runs only
+
+
+def test_claims_cost_to_level_takes_the_first_update_at_or_above_the_level():
+    """scripts/claims.py's cost-to-level comparison (fig10 and the options grid): the cost paid by
+    the first update whose seed-mean J_R reaches the level, 1-based, and "never" when none does."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "scripts" / "claims.py"
+    spec = importlib.util.spec_from_file_location("claims", path)
+    claims = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(claims)
+    curves = {"a": ([-1.0, 2.0, 2.5, 1.0, 4.0], [10.0, 20.0, 30.0, 40.0, 50.0]), "b": ([0.0, 1.0], [5.0, 6.0])}
+    assert claims.cost_to_level(curves, 2.5) == [["a", 3, "30"], ["b", "never", "–"]]
+    assert claims.cost_to_level(curves, -1.0)[0] == ["a", 1, "10"]
