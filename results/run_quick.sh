@@ -13,6 +13,7 @@ spacerl experiment table2 --tasks PointCircle,PointGather --seeds 5 --out result
 # ant circle at its quick budget (150 updates of 10,000 samples), 5 seeds: fig12 and fig11 so far
 spacerl experiment fig12 --tasks AntCircle --seeds 5 --budget quick --out results/quick --workers 2
 spacerl experiment fig11 --tasks AntCircle --seeds 5 --budget quick --out results/quick --workers 2
+spacerl experiment fig14 --tasks AntCircle --seeds 5 --budget quick --out results/quick --workers 2
 # the traffic tasks' fig14 (KL vs 2-norm projection) and ant gather's fig11, at their quick budgets
 spacerl experiment fig14 --tasks Grid --seeds 5 --budget quick --out results/quick --workers 2
 spacerl experiment fig14 --tasks Bottleneck --seeds 5 --budget quick --out results/quick --workers 2
