@@ -10,7 +10,7 @@ for fig in fig10 fig11 fig12 fig13 fig14 fig15; do
   spacerl experiment "$fig" --tasks PointCircle,PointGather --seeds 5 --budget quick --out results/quick
 done
 spacerl experiment table2 --tasks PointCircle,PointGather --seeds 5 --out results/quick --workers 1
-# ant circle at its quick budget (150 updates of 10,000 samples), 5 seeds: fig12 and fig11 so far
+# ant circle at its quick budget (150 updates of 10,000 samples), 5 seeds: fig12, fig11 and fig14 so far
 spacerl experiment fig12 --tasks AntCircle --seeds 5 --budget quick --out results/quick --workers 2
 spacerl experiment fig11 --tasks AntCircle --seeds 5 --budget quick --out results/quick --workers 2
 spacerl experiment fig14 --tasks AntCircle --seeds 5 --budget quick --out results/quick --workers 2
