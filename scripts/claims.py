@@ -146,10 +146,9 @@ def options(out):
         counts = ", ".join(f"{m}: {len(rs)}" for m, rs in groups.items())
         print(f"{task}: cumulative cost when the seed-mean J_R curve first reaches a level (seeds per method: "
               f"{counts}):\n")
-        cells = []
-        for m in curves:
-            reached = [cost_to_level({m: curves[m]}, level)[0] for level in OPTION_LEVELS]
-            cells.append([m] + [f"{c[2]} (update {c[1]})" if c[1] != "never" else "never" for c in reached])
+        columns = [cost_to_level(curves, level) for level in OPTION_LEVELS]  # one list of methods per level
+        cells = [[by_level[0][0]] + [f"{c[2]} (update {c[1]})" if c[1] != "never" else "never" for c in by_level]
+                 for by_level in zip(*columns)]
         table(cells, ["method"] + [f"J_R {level:g}" for level in OPTION_LEVELS])
 
 
