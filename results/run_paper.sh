@@ -3,7 +3,7 @@
 # paper's budget (Table 1: 1,200 / 1,000 updates of 50,000 samples), and SPACE with the settings
 # beyond the paper on point gather (3 seeds). Every command is resumable: finished runs are
 # skipped, interrupted ones resumed from their checkpoint (committed for unfinished runs), so the
-# grid can span sessions. One torch thread per run, two runs at a time: ≈ 20 minutes per run on a
+# grid can span sessions. One torch thread per run, two runs at a time: 15–27 minutes per run on a
 # 2-core machine. Seed by seed, so that each seed's SPACE and PCPO finish together.
 set -euo pipefail
 cd "$(dirname "$0")/.."
