@@ -201,23 +201,30 @@ def _col(rows, column):
 
 
 def projection_account(out):
-    """Per SPACE run: what its divergence projection did (issue 14's mechanism, seed by seed).
+    """Per SPACE run of every figure: what its projections did (issue 14's mechanism, seed by seed).
 
     "acted" counts the updates whose divergence multiplier ν_a is positive: the projection
-    onto the divergence set moved the policy.
+    onto the divergence set moved the policy; the last column counts those with ν_c > 0, the
+    projection onto the cost set.
     """
-    runs = [r for fig in ("fig10", "options") for r in load(out, fig) if r["algo"] == "space"]
-    runs = list({r["run_id"]: r for r in runs}.values())
+    unique = {}
+    for fig in ("fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "options"):
+        for r in load(out, fig):
+            if r["algo"] == "space":
+                unique.setdefault(r["run_id"], r)  # a run shared by figures, under its first figure's label
+    runs = list(unique.values())
     if not runs:
         return
     print("## SPACE's divergence projection, run by run\n")
     print("Entropy of the policy at updates 1, 10 and the last; the mean KL of updates 1–10 (δ is the trust "
           "region); in how many updates the divergence projection acted (ν_a > 0) in updates 1–10, 11–200 and "
-          "201–end; h_D at update 100 and at the end against the final J_D.\n")
+          "201–end; h_D at update 100 and at the end against the final J_D; and in how many updates the "
+          "projection onto the cost set acted (ν_c > 0). Every SPACE run of every figure, once.\n")
     cells = []
     for r in sorted(runs, key=lambda r: (r["task"], r["method"], int(r["seed"]))):
         rows = progress(out, r["run_id"])
         ent, kl, nu, hd = _col(rows, "entropy"), _col(rows, "kl"), _col(rows, "nu_a"), _col(rows, "h_d")
+        cost_acted = sum(v > 0 for v in _col(rows, "nu_c"))
         acted = [sum(v > 0 for v in nu[a:b]) for a, b in ((0, 10), (10, 200), (200, len(nu)))]
         spans = [len(nu[a:b]) for a, b in ((0, 10), (10, 200), (200, len(nu)))]
         cells.append([r["task"], r["method"], r["seed"], len(rows),
@@ -225,10 +232,11 @@ def projection_account(out):
                       f"{statistics.mean(kl[:10]):.3g}",
                       " / ".join(f"{a}/{n}" for a, n in zip(acted, spans)),
                       f"{hd[min(99, len(hd) - 1)]:.3g} → {hd[-1]:.3g}", f"{float(r['final_divergence']):.3g}",
-                      f"{float(r['final_return_discounted']):.3g}", f"{float(r['final_cost']):.3g}"])
+                      f"{float(r['final_return_discounted']):.3g}", f"{float(r['final_cost']):.3g}",
+                      f"{cost_acted}/{len(rows)}"])
     table(cells, ["task", "method", "seed", "updates", "entropy 1 → 10 → end", "mean KL, updates 1–10",
                   "projection acted 1–10 / 11–200 / 201–end", "h_D 100 → end", "final J_D", "final J_R",
-                  "final J_C"])
+                  "final J_C", "cost projection acted"])
 
 
 def table2(out):

@@ -295,6 +295,8 @@ def test_methods_filter_runs_and_claims_script_accounts_for_the_projection(tmp_p
     space = next(r for r in rows if r["algo"] == "space")
     nu = [float(r["nu_a"]) for r in read_summary(out / "runs" / space["run_id"] / "progress.csv")]
     assert f"| {sum(v > 0 for v in nu)}/3 / 0/0 / 0/0 |" in line
+    nu_c = [float(r["nu_c"]) for r in read_summary(out / "runs" / space["run_id"] / "progress.csv")]
+    assert line.endswith(f"| {sum(v > 0 for v in nu_c)}/3 |")  # the cost projection's count, last
     assert "PCPO" not in text.split("run by run")[1]  # the account is of SPACE's runs only
 
 
