@@ -40,16 +40,19 @@ spacerl experiment fig13 --tasks AntCircle --seeds 5 --budget quick --out result
 spacerl experiment fig15 --tasks Bottleneck --seeds 5 --budget quick --out results/quick --workers 2
 spacerl experiment fig13 --tasks Bottleneck --seeds 5 --budget quick --out results/quick --workers 2
 spacerl experiment fig11 --tasks Grid --seeds 5 --budget quick --out results/quick --workers 2
+spacerl experiment fig10 --tasks AntGather --seeds 5 --budget quick --out results/quick --workers 2
+spacerl experiment fig15 --tasks Grid --seeds 3 --budget quick --out results/quick --workers 2
+spacerl experiment fig14 --tasks CarRacing --seeds 5 --budget quick --out results/quick --workers 2
 # Table 2 on all seven tasks: 1 seed, 3 updates per run at Table 1's batch sizes
 spacerl experiment table2 --tasks all --seeds 1 --updates 3 --out results/table2 --workers 1
 # not run yet (issue 12's remainder): fig10's other five methods on ant circle, the traffic tasks
-# and car-racing; fig13 and fig15 on the grid; fig12-fig14 on car-racing
+# and car-racing; fig13, and fig15's seeds 3-4, on the grid; fig12 and fig13 on car-racing
 for task in AntCircle Bottleneck Grid CarRacing; do
   spacerl experiment fig10 --tasks "$task" --seeds 5 --budget quick --out results/quick --workers 2
 done
 spacerl experiment fig15 --tasks Grid --seeds 5 --budget quick --out results/quick --workers 2
 spacerl experiment fig13 --tasks Grid --seeds 5 --budget quick --out results/quick --workers 2
-for fig in fig12 fig13 fig14; do
+for fig in fig12 fig13; do
   spacerl experiment "$fig" --tasks CarRacing --seeds 5 --budget quick --out results/quick --workers 2
 done
 python scripts/claims.py results/quick > results/quick/claims.md
