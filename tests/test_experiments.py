@@ -293,9 +293,10 @@ def test_methods_filter_runs_and_claims_script_accounts_for_the_projection(tmp_p
     text = subprocess.run([sys.executable, str(script), str(out)], capture_output=True, text=True, check=True).stdout
     line = next(ln for ln in text.splitlines() if ln.startswith("| PointGather | SPACE (π_B^cost) | 0 | 3 |"))
     space = next(r for r in rows if r["algo"] == "space")
-    nu = [float(r["nu_a"]) for r in read_summary(out / "runs" / space["run_id"] / "progress.csv")]
+    log = read_summary(out / "runs" / space["run_id"] / "progress.csv")
+    nu = [float(r["nu_a"]) for r in log]
     assert f"| {sum(v > 0 for v in nu)}/3 / 0/0 / 0/0 |" in line
-    nu_c = [float(r["nu_c"]) for r in read_summary(out / "runs" / space["run_id"] / "progress.csv")]
+    nu_c = [float(r["nu_c"]) for r in log]
     assert line.endswith(f"| {sum(v > 0 for v in nu_c)}/3 |")  # the cost projection's count, last
     assert "PCPO" not in text.split("run by run")[1]  # the account is of SPACE's runs only
 
