@@ -45,14 +45,16 @@ spacerl experiment fig15 --tasks Grid --seeds 3 --budget quick --out results/qui
 spacerl experiment fig14 --tasks CarRacing --seeds 5 --budget quick --out results/quick --workers 2
 # Table 2 on all seven tasks: 1 seed, 3 updates per run at Table 1's batch sizes
 spacerl experiment table2 --tasks all --seeds 1 --updates 3 --out results/table2 --workers 1
-# not run yet (issue 12's remainder): fig10's other five methods on ant circle, the traffic tasks
-# and car-racing; fig13, and fig15's seeds 3-4, on the grid; fig12 and fig13 on car-racing
-for task in AntCircle Bottleneck Grid CarRacing; do
+# issue 12's remainder (2026-12-14, third session), in this order: the grid's fig15 seeds 3-4,
+# fig10's other methods on ant circle and the bottleneck, the grid's fig13 and fig10 (its d-
+# variants are fig13's runs), then car-racing's fig10, fig12 and fig13
+spacerl experiment fig15 --tasks Grid --seeds 5 --budget quick --out results/quick --workers 2
+for task in AntCircle Bottleneck; do
   spacerl experiment fig10 --tasks "$task" --seeds 5 --budget quick --out results/quick --workers 2
 done
-spacerl experiment fig15 --tasks Grid --seeds 5 --budget quick --out results/quick --workers 2
 spacerl experiment fig13 --tasks Grid --seeds 5 --budget quick --out results/quick --workers 2
-for fig in fig12 fig13; do
+spacerl experiment fig10 --tasks Grid --seeds 5 --budget quick --out results/quick --workers 2
+for fig in fig10 fig12 fig13; do
   spacerl experiment "$fig" --tasks CarRacing --seeds 5 --budget quick --out results/quick --workers 2
 done
 python scripts/claims.py results/quick > results/quick/claims.md
