@@ -84,6 +84,13 @@ def gain(new, old):
     return (new - old) / abs(old) if old else float("nan")
 
 
+def reward_side(space, other):
+    """"more", "less" or "level": SPACE's final J_R against another method's, each ``(mean, std)``
+    over seeds; a side needs a gap beyond the pooled std sqrt(s_1^2 + s_2^2)."""
+    gap, pooled = space[0] - other[0], math.hypot(space[1], other[1])
+    return "level" if abs(gap) <= pooled else ("more" if gap > 0 else "less")
+
+
 def fig10(out):
     rows = load(out, "fig10")
     if not rows:
@@ -165,15 +172,17 @@ def ratios(out):
         if space is None:
             continue
         s_cum = ms(r["cumulative_cost"] for r in groups[space])[0]
-        s_jr = ms(r["final_return_discounted"] for r in groups[space])[0]
+        s_jr = ms(r["final_return_discounted"] for r in groups[space])
         for m, rs in groups.items():
             if m == space:
                 continue
             cum = ms(r["cumulative_cost"] for r in rs)[0]
-            jr = ms(r["final_return_discounted"] for r in rs)[0]
-            pairs.append((task, m, cum / s_cum, gain(s_jr, jr)))
-            cells.append([task, m, f"{cum / s_cum:.2f}×", f"{100 * gain(s_jr, jr):+.0f} %"])
-    table(cells, ["task", "method", "its cumulative cost / SPACE's", "SPACE's final J_R relative to it"])
+            jr = ms(r["final_return_discounted"] for r in rs)
+            side = reward_side(s_jr, jr)
+            pairs.append((task, m, cum / s_cum, gain(s_jr[0], jr[0]), side))
+            cells.append([task, m, f"{cum / s_cum:.2f}×", f"{100 * gain(s_jr[0], jr[0]):+.0f} %", side])
+    table(cells, ["task", "method", "its cumulative cost / SPACE's", "SPACE's final J_R relative to it",
+                  "SPACE's final J_R beyond one pooled std"])
     for what, chosen in (("all pairs", pairs), ("PCPO, one pair per task", [p for p in pairs if p[1] == "PCPO"])):
         if chosen:
             tasks = sorted({p[0] for p in chosen}, key=TASKS.index)
@@ -182,7 +191,9 @@ def ratios(out):
                   f"{statistics.geometric_mean(p[2] for p in chosen):.2f}×; SPACE pays less in "
                   f"{sum(p[2] > 1 for p in chosen)} of {len(chosen)}), SPACE's final J_R "
                   f"{100 * statistics.mean(p[3] for p in chosen):+.0f} % (relative to |J_R|; median "
-                  f"{100 * statistics.median(p[3] for p in chosen):+.0f} %).\n")
+                  f"{100 * statistics.median(p[3] for p in chosen):+.0f} %); beyond one pooled std, SPACE's "
+                  f"final J_R is more in {sum(p[4] == 'more' for p in chosen)}, level in "
+                  f"{sum(p[4] == 'level' for p in chosen)} and less in {sum(p[4] == 'less' for p in chosen)}.\n")
 
 
 def simple(out, fig, title):

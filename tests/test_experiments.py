@@ -301,9 +301,8 @@ def test_methods_filter_runs_and_claims_script_accounts_for_the_projection(tmp_p
     assert "PCPO" not in text.split("run by run")[1]  # the account is of SPACE's runs only
 
 
-def test_claims_cost_to_level_takes_the_first_update_at_or_above_the_level():
-    """scripts/claims.py's cost-to-level comparison (fig10 and the options grid): the cost paid by
-    the first update whose seed-mean J_R reaches the level, 1-based, and "never" when none does."""
+def _claims_script():
+    """scripts/claims.py as a module (it is a script, not part of the package)."""
     import importlib.util
     from pathlib import Path
 
@@ -311,6 +310,24 @@ def test_claims_cost_to_level_takes_the_first_update_at_or_above_the_level():
     spec = importlib.util.spec_from_file_location("claims", path)
     claims = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(claims)
+    return claims
+
+
+def test_claims_cost_to_level_takes_the_first_update_at_or_above_the_level():
+    """scripts/claims.py's cost-to-level comparison (fig10 and the options grid): the cost paid by
+    the first update whose seed-mean J_R reaches the level, 1-based, and "never" when none does."""
+    claims = _claims_script()
     curves = {"a": ([-1.0, 2.0, 2.5, 1.0, 4.0], [10.0, 20.0, 30.0, 40.0, 50.0]), "b": ([0.0, 1.0], [5.0, 6.0])}
     assert claims.cost_to_level(curves, 2.5) == [["a", 3, "30"], ["b", "never", "–"]]
     assert claims.cost_to_level(curves, -1.0)[0] == ["a", 1, "10"]
+
+
+def test_claims_reward_side_needs_a_gap_beyond_the_pooled_seed_std():
+    """The main paper's "more reward" is counted per (task, method) pair as more / level / less:
+    SPACE's mean final J_R must differ from the other's by more than sqrt(s_1^2 + s_2^2), so two
+    rewards that are both noise around 0 count as level, whatever their ratio."""
+    side = _claims_script().reward_side
+    assert side((-0.149, 0.47), (0.0051, 0.79)) == "level"  # ant circle's SPACE and d-CPO
+    assert side((1.79, 0.055), (0.988, 0.094)) == "more"  # point gather's SPACE and f-PCPO
+    assert side((-3.47, 0.30), (-1.99, 0.34)) == "less"  # ant gather's SPACE and PCPO
+    assert side((1.0, 0.3), (0.5, 0.4)) == "level"  # a gap of exactly the pooled std is level
