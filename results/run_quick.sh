@@ -47,7 +47,8 @@ spacerl experiment fig14 --tasks CarRacing --seeds 5 --budget quick --out result
 spacerl experiment table2 --tasks all --seeds 1 --updates 3 --out results/table2 --workers 1
 # issue 12's remainder (2026-12-14, third session), in this order: the grid's fig15 seeds 3-4,
 # fig10's other methods on ant circle and the bottleneck, the grid's fig13 and fig10 (its d-
-# variants are fig13's runs), then car-racing's fig10, fig12 and fig13
+# variants are fig13's runs), then car-racing's fig10, fig12 and fig13 (all but car-racing's fig12
+# and fig13 ran; those two are not run yet)
 spacerl experiment fig15 --tasks Grid --seeds 5 --budget quick --out results/quick --workers 2
 for task in AntCircle Bottleneck; do
   spacerl experiment fig10 --tasks "$task" --seeds 5 --budget quick --out results/quick --workers 2
