@@ -13,7 +13,7 @@ import csv
 import math
 import statistics
 import sys
-from collections import OrderedDict
+from collections import Counter, OrderedDict
 from pathlib import Path
 
 TASKS = ("PointCircle", "PointGather", "AntCircle", "AntGather", "Grid", "Bottleneck", "CarRacing")
@@ -178,22 +178,22 @@ def ratios(out):
                 continue
             cum = ms(r["cumulative_cost"] for r in rs)[0]
             jr = ms(r["final_return_discounted"] for r in rs)
-            side = reward_side(s_jr, jr)
-            pairs.append((task, m, cum / s_cum, gain(s_jr[0], jr[0]), side))
-            cells.append([task, m, f"{cum / s_cum:.2f}×", f"{100 * gain(s_jr[0], jr[0]):+.0f} %", side])
+            rel, side = gain(s_jr[0], jr[0]), reward_side(s_jr, jr)
+            pairs.append((task, m, cum / s_cum, rel, side))
+            cells.append([task, m, f"{cum / s_cum:.2f}×", f"{100 * rel:+.0f} %", side])
     table(cells, ["task", "method", "its cumulative cost / SPACE's", "SPACE's final J_R relative to it",
                   "SPACE's final J_R beyond one pooled std"])
     for what, chosen in (("all pairs", pairs), ("PCPO, one pair per task", [p for p in pairs if p[1] == "PCPO"])):
         if chosen:
             tasks = sorted({p[0] for p in chosen}, key=TASKS.index)
+            sides = Counter(p[4] for p in chosen)
             print(f"Averages over {what} ({len(chosen)} pairs; tasks {', '.join(tasks)}): "
                   f"{statistics.mean(p[2] for p in chosen):.2f}× the cumulative cost of SPACE (geometric mean "
                   f"{statistics.geometric_mean(p[2] for p in chosen):.2f}×; SPACE pays less in "
                   f"{sum(p[2] > 1 for p in chosen)} of {len(chosen)}), SPACE's final J_R "
                   f"{100 * statistics.mean(p[3] for p in chosen):+.0f} % (relative to |J_R|; median "
                   f"{100 * statistics.median(p[3] for p in chosen):+.0f} %); beyond one pooled std, SPACE's "
-                  f"final J_R is more in {sum(p[4] == 'more' for p in chosen)}, level in "
-                  f"{sum(p[4] == 'level' for p in chosen)} and less in {sum(p[4] == 'less' for p in chosen)}.\n")
+                  f"final J_R is more in {sides['more']}, level in {sides['level']} and less in {sides['less']}.\n")
 
 
 def simple(out, fig, title):
