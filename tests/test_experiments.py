@@ -331,3 +331,18 @@ def test_claims_reward_side_needs_a_gap_beyond_the_pooled_seed_std():
     assert side((1.79, 0.055), (0.988, 0.094)) == "more"  # point gather's SPACE and f-PCPO
     assert side((-3.47, 0.30), (-1.99, 0.34)) == "less"  # ant gather's SPACE and PCPO
     assert side((1.0, 0.3), (0.5, 0.4)) == "level"  # a gap of exactly the pooled std is level
+
+
+def test_study_budget_keeps_table1_updates_with_whole_episodes(capsys, tmp_path):
+    from spacerl.config import TABLE1
+    from spacerl.experiments.grids import STUDY_BUDGETS
+    from spacerl.tasks import TASKS
+
+    assert set(STUDY_BUDGETS) == set(TASKS)
+    for task, (updates, batch) in STUDY_BUDGETS.items():
+        preset = TABLE1[task]
+        assert updates == preset.updates, task  # the paper's number of updates, each bounded by δ
+        assert batch <= preset.batch_size and batch % preset.horizon == 0, task  # whole episodes, fewer samples
+    assert main(["experiment", "fig12", "--tasks", "AntCircle", "--seeds", "1", "--budget", "study",
+                 "--out", str(tmp_path / "x"), "--dry-run"]) == 0
+    assert "2500 updates of 10,000 samples" in capsys.readouterr().out

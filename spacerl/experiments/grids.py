@@ -35,9 +35,24 @@ QUICK_BUDGETS = {
     "Bottleneck": (20, 10_000),
     "CarRacing": (10, 2_000),
 }
+#: "study": Table 1's number of updates on every task with a smaller batch, so that a method
+#: can move as far from its initial policy as at the paper's budget (each update is bounded by
+#: δ in KL, so the number of updates, not the batch, bounds how far a run can get) while one
+#: run takes at most about 45 minutes on one core (issue 26; the measured minutes per run are
+#: in README's budget table). The batch keeps whole episodes of every copy.
+STUDY_BUDGETS = {
+    "PointCircle": (1000, 10_000),
+    "PointGather": (1200, 10_005),
+    "AntCircle": (2500, 10_000),
+    "AntGather": (1500, 10_000),
+    "Grid": (200, 10_000),
+    "Bottleneck": (300, 5_000),
+    "CarRacing": (600, 2_000),
+}
 BUDGETS = {
     "paper": None,
     "quick": QUICK_BUDGETS,
+    "study": STUDY_BUDGETS,
 }
 #: Settings newer than the first committed runs, with the value that reproduces those runs
 #: ("auto": the task decides). Left out of a run's id at that value, so ids stay stable.
@@ -156,7 +171,7 @@ def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updat
     if name not in EXPERIMENTS + BEYOND_PAPER:
         raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS + BEYOND_PAPER)}")
     if budget not in BUDGETS:
-        raise SpaceRLError(f"unknown budget {budget!r}; choose quick or paper")
+        raise SpaceRLError(f"unknown budget {budget!r}; choose {', '.join(BUDGETS)}")
     if seeds < 1:
         raise SpaceRLError("--seeds must be at least 1")
     if first_seed < 0:
@@ -171,7 +186,7 @@ def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updat
         elif budget == "paper":
             n_updates, batch = preset.updates, preset.batch_size
         else:
-            n_updates, batch = QUICK_BUDGETS.get(task, (100, 10_000))
+            n_updates, batch = BUDGETS[budget].get(task, (100, 10_000))
         n_updates = updates or n_updates
         batch = batch_size or batch
         methods = _methods(name, task)
