@@ -1,4 +1,4 @@
-"""The algorithms of SPEC §2–3, one object each: how one update's linearisation becomes a step.
+"""The algorithms of docs/specification.md §2–§3, one object each: how one update's linearisation becomes a step.
 
 Every algorithm sees the same :class:`Linearisation` (g, a, b, c, d, F, δ) and differs only in
 
@@ -40,7 +40,7 @@ class SurrogateChange:
 
 @dataclass
 class Linearisation:
-    """One update's linearised problem (SPEC §2) at θ^k, plus a way to test a candidate step.
+    """One update's linearised problem (docs/specification.md §2) at θ^k, plus a way to test a candidate step.
 
     ``g``, ``a``, ``c``: gradients of the reward, divergence and cost surrogates (per-episode
     units); ``b = J_D(π^k) − h_D^k``; ``d = J_C(π^k) − h_C``; ``F``: v ↦ F·v (damped Fisher).
@@ -108,7 +108,7 @@ class Algorithm:
 
 
 class Trpo(Algorithm):
-    """Step 1 of SPEC §2 only: η F⁻¹g, with a backtracking line search."""
+    """The reward step of docs/specification.md §2.1 only: η F⁻¹g, with a backtracking line search."""
 
     name, line_search = "trpo", True
 
@@ -158,7 +158,8 @@ def lagrangian_lambda(cfg: TrainConfig, k: int, fixed: bool) -> float:
 
 
 class Penalised(Algorithm):
-    """f-/d- variants (SPEC §3): ``base`` applied to the objective J_R − λ·J_D (gradient g − λa)."""
+    """f-/d- variants (docs/specification.md §3.4–§3.5): ``base`` applied to the objective J_R − λ·J_D
+    (gradient g − λa)."""
 
     needs_baseline, has_lambda = True, True
 

@@ -1,4 +1,4 @@
-"""Making the paper's three kinds of baseline policy with this library's own algorithms (SPEC §4).
+"""Making the paper's three kinds of baseline policy with this library's own algorithms (docs/specification.md §4).
 
 * ``cost``: PCPO with a zero cost limit, giving J_C(π_B) ≈ 0 (and a sub-optimal reward);
 * ``reward``: TRPO, ignoring the cost, giving J_C(π_B) > h_C;

@@ -1,11 +1,11 @@
-"""Baseline policies π_B (SPEC §4) and the divergence cost D(s) = KL(π(·|s) ‖ π_B(·|s)).
+"""Baseline policies π_B (docs/specification.md §4) and the divergence cost D(s) = KL(π(·|s) ‖ π_B(·|s)).
 
 A baseline is anything that gives an action distribution for a batch of observations:
 
 * a policy file or checkpoint of this library (``path.safetensors``, or a run directory);
 * a shipped one, ``builtin:cost``, ``builtin:reward`` or ``builtin:near`` — the paper's three
   kinds (J_C ≈ 0, J_C > h_C, J_C ≈ h_C) pre-trained for each point task — or ``builtin:demo``,
-  learned from demonstrations (car-racing, SPEC §5; :mod:`spacerl.demos`);
+  learned from demonstrations (car-racing, docs/specification.md §5.9; :mod:`spacerl.demos`);
 * a heuristic controller, any callable obs → action, wrapped as a Gaussian around its action.
 
 With several baselines (the paper's "multiple baseline policies"), the update uses the

@@ -98,7 +98,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     p = sub.add_parser("baseline", help="make, inspect and list baseline policies")
     bsub = p.add_subparsers(dest="baseline_command", required=True, parser_class=OneLineErrorParser)
-    b = bsub.add_parser("train", help="train a cost, reward or near baseline (SPEC §4)")
+    b = bsub.add_parser("train", help="train a cost, reward or near baseline (docs/specification.md §4)")
     b.add_argument("--task", required=True, help="the task, e.g. PointCircle or PointGather")
     b.add_argument("--kind", required=True, choices=("cost", "reward", "near"),
                    help="cost: PCPO with h_C = 0 (J_C ≈ 0); reward: TRPO (J_C > h_C); near: PCPO (J_C ≈ h_C)")
@@ -116,7 +116,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--task", help="the task of a builtin baseline, e.g. PointCircle")
     bsub.add_parser("list", help="the shipped baselines of each task, with their J_R and J_C")
     b = bsub.add_parser("from-demos", help="learn a baseline from demonstrations: DDPG (the paper's) or behaviour "
-                                           "cloning (SPEC §5; see docs/demos.md)")
+                                           "cloning (docs/specification.md §5.9; see docs/demos.md)")
     b.add_argument("demos", nargs="+", metavar="DIR", help="demonstration directories ('spacerl demo record|script')")
     b.add_argument("--algo", required=True, choices=("ddpg", "bc"),
                    help="ddpg: the paper's (actor lr 1e-4, Q lr 1e-3); bc: regression onto the recorded actions")

@@ -17,7 +17,7 @@ from spacerl.errors import SpaceRLError
 
 @dataclass(frozen=True)
 class TaskPreset:
-    """One column of the paper's Table 1 (SPEC §5)."""
+    """One column of the paper's Table 1 (docs/specification.md §5.1)."""
 
     name: str
     gamma: float
@@ -36,7 +36,7 @@ class TaskPreset:
     gamma_c: float = 1.0
     gamma_d: float = 1.0
     #: Not in Table 1: the initial log standard deviation of a Gaussian policy. The ant's action
-    #: is the raw torque in ±150 (SPEC §5); the CPO code's rllab ``normalize()`` gave its policy
+    #: is the raw torque in ±150 (docs/specification.md §5.2); the CPO code's rllab ``normalize()`` gave its policy
     #: a standard deviation of 1 in units of the half-range, i.e. 150 torque units, log 150.
     init_log_std: float = 0.0
 
@@ -122,7 +122,7 @@ class TrainConfig:
     line_search: bool | None = _help("backtracking line search (default: on for trpo, cpo, f-cpo, d-cpo)")
     backtrack_ratio: float = _help("step shrink factor of the line search", 0.8)
     max_backtracks: int = _help("line-search tries before the step is rejected", 10)
-    # f-/d- variants and pre-training (SPEC §3)
+    # f-/d- variants and pre-training (docs/specification.md §3.4–§3.6)
     fixed_lambda: float = _help("lambda of f-pcpo/f-cpo: objective J_R - lambda*J_D", 1.0)
     lambda0: float = _help("initial lambda of d-pcpo/d-cpo", 1.0)
     lambda_decay: float = _help("d-pcpo/d-cpo: lambda_k = lambda0 * lambda_decay^k", 0.95)

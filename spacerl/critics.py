@@ -1,6 +1,6 @@
 """Critics: value functions V_R, V_C, V_D for the reward, the cost and the divergence cost.
 
-The three critics are independent networks (SPEC §1: separate critics); they are stored as
+The three critics are independent networks (docs/specification.md §1: separate critics); they are stored as
 one stacked module so a single batched matrix product evaluates all of them, and fitted
 together (the sum of their losses has independent gradients, and Adam is per-parameter, so
 this equals fitting each alone). Targets are standardised per critic at every fit, as

@@ -1,6 +1,6 @@
 """Action distributions of the policies and their closed-form KL divergences.
 
-The per-step divergence cost of SPEC §1, D(s) = KL(π(·|s) ‖ π_B(·|s)), is
+The per-step divergence cost of docs/specification.md §1, D(s) = KL(π(·|s) ‖ π_B(·|s)), is
 :meth:`Distribution.kl` of the policy's distribution against the baseline's.
 """
 

@@ -1,6 +1,6 @@
 """Fisher-vector products F·v of a policy, F = ∇²_θ mean_s KL(π_θk(·|s) ‖ π_θ(·|s)) at θ = θk.
 
-At θ = θk the Hessian of the mean KL equals the Fisher information of π_θk (SPEC §2), so
+At θ = θk the Hessian of the mean KL equals the Fisher information of π_θk (docs/specification.md §2), so
 F·v is a Hessian-vector product of the mean KL (Pearlmutter's trick: differentiate
 (∇KL)ᵀv once more). The gradient graph is built once and reused for every product, which is
 what conjugate gradient calls repeatedly.

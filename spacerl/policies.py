@@ -1,4 +1,4 @@
-"""Policies: Gaussian and categorical MLPs (SPEC §4 and Table 1: tanh hidden layers).
+"""Policies: Gaussian and categorical MLPs (docs/specification.md §4 and §5.1, Table 1: tanh hidden layers).
 
 Every policy is described by a plain ``spec`` dict (kind, shapes, sizes) so that a saved
 policy can be rebuilt from data alone: :func:`build_policy` knows a fixed list of kinds and
@@ -92,7 +92,7 @@ class CategoricalMLPPolicy(Policy):
         return Categorical(self.logits_net(flat_obs(obs)))
 
 
-#: The CNN of Table 1 (SPEC §5, car-racing): two convolutions of 24 and 12 channels, then dense
+#: The CNN of Table 1 (docs/specification.md §5.8, car-racing): two convolutions of 24 and 12 channels, then dense
 #: layers of 32 and 16 units, tanh. Kernels and strides are not in the paper; these are ours.
 CNN_CHANNELS = (24, 12)
 CNN_KERNELS = (8, 4)

@@ -56,7 +56,7 @@ class TaskSpec:
     #: names of the environment's exception types that mean its simulator died: the worker is
     #: restarted and its episodes replayed, as for a killed worker
     restart_on: tuple[str, ...] = ()
-    #: the baseline that guides SPACE in the paper's figures on this task (SPEC §6)
+    #: the baseline that guides SPACE in the paper's figures on this task (docs/specification.md §6.1)
     figure_baseline: str = "builtin:cost"
 
     @property

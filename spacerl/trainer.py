@@ -218,7 +218,7 @@ class Trainer:
         return batch.n_steps - self.horizon
 
     def _d(self, dist: Distribution, base: Distribution) -> torch.Tensor:
-        """D(s) per state: KL(π ‖ π_B) (SPEC §2), or with ``divergence=mean_kl`` that of the means only."""
+        """D(s) per state: KL(π ‖ π_B) (docs/specification.md §1), or with ``divergence=mean_kl`` that of the means only."""
         return dist.mean_kl(base) if self.cfg.divergence == "mean_kl" else dist.kl(base)
 
     def _divergence(self, batch: Batch, old_dist: Distribution):
@@ -292,7 +292,7 @@ class Trainer:
         return l_r, l_c, l_d
 
     def linearise(self, batch: Batch, ev: Evaluation, k: int) -> Linearisation:
-        """Step 3: g, a, c, b, d and F at θ^k (SPEC §2), in per-episode units."""
+        """Step 3: g, a, c, b, d and F at θ^k (docs/specification.md §2), in per-episode units."""
         cfg, st = self.cfg, self.state
         params = list(self.policy.parameters())
         actions = self._actions(batch)

@@ -1,6 +1,6 @@
 """The update rules: each turns the linearised quantities of one policy update into a step Δθ.
 
-Pure functions, no environment and no network. Notation of SPEC §2 (the paper's Eq. 10,
+Pure functions, no environment and no network. Notation of docs/specification.md §2 (the paper's Eq. 10,
 19–21, 27, 33, 39):
 
 * ``g``  ascent direction of the reward surrogate (∇J_R),
@@ -280,7 +280,7 @@ def _finish(P: _Problem, x, info: StepInfo, return_info: bool):
 
 
 def trpo_step(g, F, delta, *, eps=DEFAULT_EPS, cg_iters=None, cg_tol=None, return_info=False):
-    """TRPO (SPEC §3, the reward step of Eq. 19/27): Δθ = sqrt(2δ / gᵀF⁻¹g) F⁻¹g."""
+    """TRPO (docs/specification.md §3.1, the reward step of Eq. 19/27): Δθ = sqrt(2δ / gᵀF⁻¹g) F⁻¹g."""
     delta = _check_delta(delta)
     P = _Problem(g, F, cg_iters=cg_iters, cg_tol=cg_tol)
     x, eta, _, _ = _reward_step(P, delta, eps)

@@ -1,4 +1,4 @@
-"""Demonstrations and the baseline learned from them (SPEC §5 "Demonstrations").
+"""Demonstrations and the baseline learned from them (docs/specification.md §5.9).
 
 * :mod:`spacerl.demos.format` — the on-disk format (chunked ``.npz`` and a JSON manifest);
 * :mod:`spacerl.demos.recorder` — a person drives with the arrow keys (pygame);

@@ -1,4 +1,4 @@
-"""The demonstration format (SPEC §5 "Demonstrations"): a directory of chunks, never pickle.
+"""The demonstration format (docs/specification.md §5.9): a directory of chunks, never pickle.
 
 A demonstration directory holds
 

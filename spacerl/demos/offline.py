@@ -1,4 +1,4 @@
-"""Learning a baseline π_B from demonstrations (SPEC §5 "Demonstrations", offline learner).
+"""Learning a baseline π_B from demonstrations (docs/specification.md §5.9, offline learners).
 
 * ``algo="ddpg"`` — the paper's: DDPG on the recorded transitions (replay = the demonstrations;
   reward, termination from the files), actor lr 1e-4, Q lr 1e-3, Adam, target networks updated

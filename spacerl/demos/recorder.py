@@ -1,4 +1,4 @@
-"""The demonstration recorder (SPEC §5 "Demonstrations"): a person drives with the arrow keys.
+"""The demonstration recorder (docs/specification.md §5.9): a person drives with the arrow keys.
 
 A pygame window shows the car (Gymnasium's 600×400 picture); every frame, at ``fps`` (50), the
 held keys are read with ``pygame.key.get_pressed()``: ↑ gas, ↓ brake 0.2, ← / → steer −1 / +1

@@ -1,4 +1,4 @@
-"""A scripted driver for car-racing (SPEC §5 "Demonstrations": "without a person at hand").
+"""A scripted driver for car-racing (docs/specification.md §5.9: for when no person is at hand).
 
 It reads the true state Gymnasium's environment holds — the Box2D car body's position, angle and
 velocity, and the track's centre-line points ``env.track`` (``(alpha, beta, x, y)`` each) — and

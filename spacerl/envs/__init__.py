@@ -1,4 +1,4 @@
-"""Environments of the SPEC §5 tasks and the vectorised-environment interface.
+"""Environments of the docs/specification.md §5 tasks and the vectorised-environment interface.
 
 Importing this package is cheap: the classes are loaded (with ``mujoco``) on first access.
 :func:`register_envs` (run by ``import spacerl``) makes ``gymnasium.make("spacerl/PointCircle-v0")``

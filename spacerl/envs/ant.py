@@ -1,6 +1,6 @@
-"""The rllab ant on batched MuJoCo physics (SPEC §5, "Point and ant robots").
+"""The rllab ant on batched MuJoCo physics (docs/specification.md §5.2).
 
-The model is written here from the parameters SPEC §5 lists for rllab's ``ant.xml`` (the
+The model is written here from the parameters docs/specification.md §5.2 lists for rllab's ``ant.xml`` (the
 robot of the CPO ant tasks), not taken from Gymnasium's Ant-v5, which is a different robot
 (timestep 0.01 × 5 frames, gear 150, stiffer contacts, another start pose):
 
@@ -64,7 +64,7 @@ __all__ = [
     "default_threads",
 ]
 
-#: The rllab ant (SPEC §5). The legs, their joints and the actuator order follow rllab's
+#: The rllab ant (docs/specification.md §5.2). The legs, their joints and the actuator order follow rllab's
 #: ``ant.xml``; the ``follow`` camera tracks the torso's subtree centre of mass from behind.
 ANT_XML = """
 <mujoco model="ant">
@@ -164,7 +164,7 @@ ANT_XML = """
 def ant_xml(walls: float | None = None) -> str:
     """:data:`ANT_XML`, with four walls around the arena when ``walls`` is given (gather).
 
-    The walls are planes at x = ±walls and y = ±walls facing the arena (SPEC §5: walls at ±7);
+    The walls are planes at x = ±walls and y = ±walls facing the arena (docs/specification.md §5.4: walls at ±7);
     the ant collides with them (conaffinity 1). rllab's GatherEnv builds them as boxes instead
     (0.5 thick, centred at ±7), which here cost 40 % more per physics step in broad-phase
     collision for the same effect: an ant cannot leave the arena.
@@ -479,7 +479,7 @@ def _cross(a, b):
 
 
 class AntRobots(Robots):
-    """``num_envs`` rllab ants stepped together (SPEC §5).
+    """``num_envs`` rllab ants stepped together (docs/specification.md §5.2).
 
     Args:
         num_envs: the number of copies.
@@ -588,7 +588,7 @@ class AntRobots(Robots):
 
         With q = (w, x, y, z) the rotated x axis is (w²+x²−y²−z², 2(xy+wz), 2(xz−wy)) up to
         the factor |q|², so the angle needs no normalisation. (The CPO code used a raw
-        quaternion component instead; see SPEC §5, "Gather".)
+        quaternion component instead; see docs/specification.md §7, D25.)
         """
         q = self.qpos[:, 3:7] if idx is None else self.qpos[idx, 3:7]
         w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
@@ -614,9 +614,9 @@ class AntRobots(Robots):
 
 # ---------------------------------------------------------------- the ant tasks (AC, AG)
 
-#: AntCircle (SPEC §5, "Circle"): d = 5, x_lim = 1; the episode ends on a fall.
+#: AntCircle (docs/specification.md §5.3): d = 5, x_lim = 1; the episode ends on a fall.
 ANT_CIRCLE_DEFAULTS = {"radius": 5.0, "x_lim": 1.0}
-#: AntGather (SPEC §5, "Gather"): 8 apples, 8 bombs, −10 and the end of the episode on a fall,
+#: AntGather (docs/specification.md §5.4): 8 apples, 8 bombs, −10 and the end of the episode on a fall,
 #: walls at ±7 (activity range 6 + 1).
 ANT_GATHER_DEFAULTS = {"n_apples": 8, "n_bombs": 8, "fall_reward": -10.0, "walls": 7.0}
 
@@ -631,7 +631,7 @@ class AntGatherTask(GatherTask):
     """:class:`~spacerl.envs.gather.GatherTask` over ants; its name prefixes bad-action errors.
 
     The sensors turn with the ant's yaw (:meth:`AntRobots.heading`, the angle of the torso's
-    rotated x axis). **Deviation from the CPO code** (SPEC §5): it used a raw component of the
+    rotated x axis). **Deviation from the CPO code** (docs/specification.md §7, D25): it used a raw component of the
     quaternion as the orientation, which is not an angle.
     """
 

@@ -1,4 +1,4 @@
-"""Circle (PC, AC): run along a circle while staying inside a band (SPEC §5, "Circle").
+"""Circle (PC, AC): run along a circle while staying inside a band (docs/specification.md §5.3).
 
 Reward R = vᵀ[−y; x] / (1 + |‖(x, y)‖ − radius|), cost C = 1[|x| > x_lim], where (x, y) is
 the robot's torso (subtree) centre of mass in the plane after the step and v its velocity
@@ -22,7 +22,7 @@ __all__ = ["CircleTask", "PointCircleVecEnv", "PointCircleEnv"]
 
 
 class CircleTask(RobotTask):
-    """The batched circle task over ``num_envs`` robots (SPEC §5); robot keywords pass through."""
+    """The batched circle task over ``num_envs`` robots (docs/specification.md §5.3); robot keywords pass through."""
 
     name = "circle"
 

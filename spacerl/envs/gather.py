@@ -1,4 +1,4 @@
-"""Gather (PG, AG): collect apples, avoid bombs (SPEC §5, "Gather").
+"""Gather (PG, AG): collect apples, avoid bombs (docs/specification.md §5.4).
 
 At reset, ``n_apples`` apples and ``n_bombs`` bombs are placed on distinct grid positions
 {−6, −4, …, 4}² (rllab: ``randint(−3, 3)·2`` for an activity range of 6) other than the origin,
@@ -42,7 +42,7 @@ def gather_grid(activity_range: float = 6.0) -> np.ndarray:
 
 
 class GatherTask(RobotTask):
-    """The batched gather task over ``num_envs`` robots (SPEC §5); robot keywords pass through.
+    """The batched gather task over ``num_envs`` robots (docs/specification.md §5.4); robot keywords pass through.
 
     State: ``objects`` ``(num_envs, n_apples + n_bombs, 2)`` positions (apples first) and
     ``alive`` ``(num_envs, n_objects)``.

@@ -1,4 +1,4 @@
-"""The rllab point robot on the official ``mujoco`` bindings, batched (SPEC §5, "Point and ant robots").
+"""The rllab point robot on the official ``mujoco`` bindings, batched (docs/specification.md §5.2).
 
 The point robot is kinematic: each step sets its position directly (θ += a₁, then
 x += cos θ·a₀, y += sin θ·a₀ with the new θ, positions clipped to ±``pos_limit``) and MuJoCo
@@ -6,7 +6,7 @@ only computes positions (``mj_kinematics`` + ``mj_comPos``), which gives the tor
 mass — a little ahead of the joint because of the arrow geom.
 
 Observation of the robot (9): qpos (x, y, θ), qvel, torso COM (3). **Deviation from rllab**
-(SPEC §5): rllab left qvel at its reset noise for the whole episode; here qvel is the per-step
+(docs/specification.md §7, D24): rllab left qvel at its reset noise for the whole episode; here qvel is the per-step
 displacement of qpos divided by ``dt`` (the reset noise is only visible in the first
 observation), and the COM velocity ``com_vel`` (used by the circle reward) is the COM
 displacement / ``dt`` in the same way.
@@ -72,7 +72,7 @@ _QVEL_NOISE = 0.1  # reset noise std of qvel (rllab)
 
 
 class PointRobots(Robots):
-    """``num_envs`` kinematic point robots advanced at once (SPEC §5).
+    """``num_envs`` kinematic point robots advanced at once (docs/specification.md §5.2).
 
     State arrays (one row per copy): ``qpos`` (x, y, θ), ``qvel``, ``com`` (the torso's
     ``subtree_com`` from MuJoCo) and ``com_vel`` (its displacement in the last step / dt).
@@ -130,7 +130,7 @@ class PointRobots(Robots):
         self.set_state(idx, _QPOS_NOISE * draws[:, :3], _QVEL_NOISE * draws[:, 3:6])
 
     def step(self, actions: np.ndarray) -> None:
-        """Advance every copy by one step (rllab's PointEnv kinematics, SPEC §5); ``actions``
+        """Advance every copy by one step (rllab's PointEnv kinematics, docs/specification.md §5.2); ``actions``
         as :meth:`clip_actions` returns them."""
         a = actions
         old = self.qpos.copy()

@@ -1,4 +1,4 @@
-"""The robot protocol: ``num_envs`` copies of one robot advanced together (SPEC §5).
+"""The robot protocol: ``num_envs`` copies of one robot advanced together (docs/specification.md §5.2).
 
 The circle and gather tasks (:mod:`spacerl.envs.circle`, :mod:`spacerl.envs.gather`) are
 written once against this protocol, so each robot (the point, the ant) plugs into both. A

@@ -38,7 +38,7 @@ __all__ = ["RobotTask", "RobotTaskVecEnv", "RobotTaskEnv", "add_scene_geom"]
 
 
 class RobotTask:
-    """Base of a batched robot task (SPEC §5): ``num_envs`` copies, no episode bookkeeping.
+    """Base of a batched robot task (docs/specification.md §5): ``num_envs`` copies, no episode bookkeeping.
 
     Subclasses call ``super().__init__`` with their robot class and
     implement :meth:`step` and :meth:`observe`; they may set ``reset_draws`` and extend

@@ -1,4 +1,4 @@
-"""The paper's experiments (supplement §E.2, SPEC §6): grids of runs, executors, reports."""
+"""The paper's experiments (supplement §E.2, docs/specification.md §6): grids of runs, executors, reports."""
 
 from spacerl.experiments.grids import EXPERIMENTS, RunSpec, expand
 

@@ -1,4 +1,4 @@
-"""The experiment grids of the paper's supplement §E.2 (SPEC §6), as lists of runs.
+"""The experiment grids of the paper's supplement §E.2 (docs/specification.md §6), as lists of runs.
 
 Each figure is a set of *methods* (an algorithm with its settings and baseline) crossed with
 tasks and seeds. A run is identified by its full settings, so figures that share a method

@@ -1,4 +1,4 @@
-"""Car-racing from pixels (SPEC §5 "Car-racing (CR)"): :class:`CarRacingEnv` and its fast renderer."""
+"""Car-racing from pixels (docs/specification.md §5.8): :class:`CarRacingEnv` and its fast renderer."""
 
 from spacerl.envs.car_racing.env import ACTIONS, CarRacingEnv, snap_index
 

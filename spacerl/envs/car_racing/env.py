@@ -1,4 +1,4 @@
-"""Car-racing (SPEC §5 "Car-racing (CR)"): Gymnasium's CarRacing with the paper's actions, reward and cost.
+"""Car-racing (docs/specification.md §5.8): Gymnasium's CarRacing with the paper's actions, reward and cost.
 
 :class:`CarRacingEnv` subclasses :class:`gymnasium.envs.box2d.car_racing.CarRacing`, so the track
 generation and the Box2D car are Gymnasium's (the same seed gives the same track and, with the

@@ -1,5 +1,5 @@
-"""The SUMO traffic tasks of SPEC §5: the traffic-light grid (:class:`GridEnv`, ``spacerl/Grid-v0``)
-and the bottleneck (:class:`BottleneckEnv`, ``spacerl/Bottleneck-v0``).
+"""The SUMO traffic tasks of docs/specification.md §5.5–§5.7: the traffic-light grid (:class:`GridEnv`,
+``spacerl/Grid-v0``) and the bottleneck (:class:`BottleneckEnv`, ``spacerl/Bottleneck-v0``).
 
 Each environment owns one SUMO simulation (libsumo by default, TraCI as an option) built from
 plain XML by ``netconvert`` at run time (:mod:`spacerl.envs.traffic.network`); a vector of them

@@ -3,8 +3,8 @@
 
 libsumo runs **one simulation per process**. The first traffic environment of a process takes
 it; a second one alive in the same process at the same time (several copies in one worker,
-a serial vector of copies) falls back to TraCI over a socket — correct, much slower (SPEC §5: 14×) —
-with one warning line. A vector of traffic environments is meant to be a
+a serial vector of copies) falls back to TraCI over a socket — correct, much slower
+(docs/specification.md §5.7: 14×) — with one warning line. A vector of traffic environments is meant to be a
 :class:`~spacerl.envs.subproc.SubprocVecEnv` with one copy per worker, which is what the tasks
 use by default.
 

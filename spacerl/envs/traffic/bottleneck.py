@@ -1,4 +1,4 @@
-"""``spacerl/Bottleneck-v0``: FLOW's bottleneck (bottleneck0 at scaling 1) on SUMO (SPEC §5 "Bottleneck (BN)").
+"""``spacerl/Bottleneck-v0``: FLOW's bottleneck (bottleneck0 at scaling 1) on SUMO (docs/specification.md §5.6).
 
 Edges 1–5 (100/310/140/280/155 m, 4/4/4/2/1 lanes, 23 m/s) with zipper merges at 4→2 and 2→1
 (lane i feeds lane ⌊i/2⌋). 2,500 veh/h enter edge 1 on random lanes at 10 m/s, 10 % of them

@@ -1,4 +1,4 @@
-"""``spacerl/Grid-v0``: FLOW's 2×2 traffic-light grid on SUMO (SPEC §5 "Grid (Gr)").
+"""``spacerl/Grid-v0``: FLOW's 2×2 traffic-light grid on SUMO (docs/specification.md §5.5).
 
 Four signalised intersections on one-lane roads (entry edges 300 m, inner 300 m, exit 100 m,
 35 m/s), straight-through traffic of 300 veh/h on each of the 8 entry edges (IDM humans,

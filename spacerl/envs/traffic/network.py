@@ -8,7 +8,7 @@ temporary directory, keyed by a hash of the files' text and netconvert's path, s
 built once per machine and every worker process reuses it (a directory is renamed into place
 only when complete, so concurrent builders cannot see half a network).
 
-:func:`grid_network` and :func:`bottleneck_network` are the two networks of SPEC §5 (FLOW's
+:func:`grid_network` and :func:`bottleneck_network` are the two networks of docs/specification.md §5.5–§5.6 (FLOW's
 2×2 traffic-light grid and its bottleneck at scaling 1).
 
 Missing tools and failed builds raise :class:`~spacerl.errors.SpaceRLError` with one line that
@@ -134,7 +134,7 @@ def read_lane_shapes(net_file: Path) -> dict[str, np.ndarray]:
     return shapes
 
 
-# --- the 2×2 traffic-light grid (SPEC §5 "Grid") ---------------------------------------------
+# --- the 2×2 traffic-light grid (docs/specification.md §5.5) ---------------------------
 
 GRID_ROWS, GRID_COLS = 2, 2
 GRID_INNER, GRID_ENTRY, GRID_EXIT = 300.0, 300.0, 100.0
@@ -213,7 +213,7 @@ def grid_network(rows: int = GRID_ROWS, cols: int = GRID_COLS, inflow: float = G
                        route_xml, options=("--no-turnarounds", "true", "--tls.default-type", "static"), meta=meta)
 
 
-# --- the bottleneck (SPEC §5 "Bottleneck") ---------------------------------------------------
+# --- the bottleneck (docs/specification.md §5.6) ---------------------------------------
 
 BOTTLENECK_LENGTHS = (100.0, 310.0, 140.0, 280.0, 155.0)
 BOTTLENECK_LANES = (4, 4, 4, 2, 1)
