@@ -1,4 +1,4 @@
-"""Physics speed of the rllab ant (SPEC §5): raw batched ``mj_step`` against the robot layer.
+"""Physics speed of the rllab ant (docs/specification.md §5.2): raw batched ``mj_step`` against the robot layer.
 
 Usage: ``python benchmarks/bench_ant.py [--num-envs 200] [--threads 2] [--steps 20] [--rounds 30] [--vec-env]``.
 

@@ -1,4 +1,4 @@
-"""Sampling speed of the vectorised point tasks (SPEC §5): env steps per second.
+"""Sampling speed of the vectorised point tasks (docs/specification.md §5.2–§5.4): env steps per second.
 
 Usage: ``python benchmarks/bench_envs.py [--num-envs 1000] [--steps 200]``. Uniform random
 actions, drawn before timing; automatic resets included.

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Make the baseline policies shipped for the ant tasks in spacerl/data/baselines (SPEC §4:
+# Make the baseline policies shipped for the ant tasks in spacerl/data/baselines (docs/specification.md §4:
 # cost, reward, near) with the budgets recorded in docs/baselines.md (updates of 20,000 samples,
 # seed 0, measured on 200 fresh episodes).
 # Usage: bash scripts/make_ant_baselines.sh [RUNS_DIR] [EXTRA_UPDATES]

@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Re-make the baseline policies shipped in spacerl/data/baselines (SPEC §4: cost, reward, near).
+# Re-make the baseline policies shipped in spacerl/data/baselines (docs/specification.md §4: cost, reward, near).
 # Usage: bash scripts/make_builtin_baselines.sh [UPDATES] [BATCH]
 set -euo pipefail
 cd "$(dirname "$0")/.."

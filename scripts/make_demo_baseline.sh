@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Make builtin:demo for CarRacing (SPEC §5 "Demonstrations"; docs/demos.md): about 60,000 steps
+# Make builtin:demo for CarRacing (docs/specification.md §5.9; docs/demos.md): about 60,000 steps
 # of the scripted driver (the paper's 20 minutes of driving), then DDPG on them with a
 # behaviour-cloning term (--bc-weight 0.4: plain DDPG measured useless here, docs/demos.md), pi_B's
 # std 0.05, measured on fresh episodes. The demonstrations go to DEMOS (default /tmp/spacerl-cr-demos; ≈ 90 MB) and

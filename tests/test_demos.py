@@ -1,4 +1,4 @@
-"""Demonstrations → baseline (SPEC §5 "Demonstrations"; issue 11 part 3): the chunked format, the
+"""Demonstrations → baseline (docs/specification.md §5.9; issue 11 part 3): the chunked format, the
 headless recorder, the scripted driver, DDPG and behaviour cloning, ``builtin:demo``.
 
 Real Box2D, real pygame (the dummy video driver), real files; small sizes.

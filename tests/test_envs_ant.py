@@ -1,6 +1,6 @@
-"""Tests of the rllab ant robot (SPEC §5, "Point and ant robots") on batched MuJoCo physics.
+"""Tests of the rllab ant robot (docs/specification.md §5.2) on batched MuJoCo physics.
 
-Expected values come from SPEC §5 and from MuJoCo run directly on one ``MjData`` (``mj_step``
+Expected values come from docs/specification.md §5.2 and from MuJoCo run directly on one ``MjData`` (``mj_step``
 then ``mj_forward``), never from the code under test.
 """
 
@@ -25,7 +25,7 @@ from spacerl.envs.ant import (
 from spacerl.envs.robots import Robots
 from tests.gl import gl_available
 
-# rllab's init_qpos (SPEC §5): z 0.55, upright, hips 0, ankles bent ±1 rad
+# rllab's init_qpos (docs/specification.md §5.2): z 0.55, upright, hips 0, ankles bent ±1 rad
 INIT = np.array([0.0, 0.0, 0.55, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, -1.0, 0.0, -1.0, 0.0, 1.0])
 BACKENDS = ["threads"] + (["batch"] if batch_available() else [])
 

@@ -16,7 +16,7 @@ import spacerl  # noqa: F401  (registers the environments)
 from spacerl.envs.car_racing import CarRacingEnv
 from spacerl.tasks import get_task
 
-# the 12 combinations of SPEC §5, written out here rather than taken from the module
+# the 12 combinations of docs/specification.md §5.8, written out here rather than taken from the module
 COMBOS = [np.array(c) for c in itertools.product((-1.0, 0.0, 1.0), (0.0, 1.0), (0.0, 0.2))]
 
 

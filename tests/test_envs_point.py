@@ -1,4 +1,4 @@
-"""Tests of the point-robot tasks PointCircle and PointGather (SPEC §5)."""
+"""Tests of the point-robot tasks PointCircle and PointGather (docs/specification.md §5.2–§5.4)."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The SUMO traffic tasks (SPEC §5 Grid, Bottleneck, Driving SUMO): spaces, the cost semantics
+"""The SUMO traffic tasks (docs/specification.md §5.5–§5.7): spaces, the cost semantics
 of the lights, FLOW's observations and rewards recomputed from SUMO through other TraCI calls,
 the bottleneck's own slow-vehicle timers, seeding, worker crashes, bad set-ups and pictures."""
 

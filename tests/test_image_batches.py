@@ -1,5 +1,5 @@
 """Image observations: the sampler keeps uint8 pixels, keeps final states only where episodes
-ended, and an update in small chunks trains on them (SPEC §5 car-racing needs this)."""
+ended, and an update in small chunks trains on them (docs/specification.md §5.8: car-racing needs this)."""
 
 from __future__ import annotations
 

@@ -33,7 +33,7 @@ def problem(seed, n=8):
     return rng, F, g, a, c
 
 
-# ----- independent closed forms (SPEC §2), written out with explicit inverses ----------------
+# ----- independent closed forms (docs/specification.md §2), written out with explicit inverses ---
 
 
 def closed_reward(F, g, delta):
