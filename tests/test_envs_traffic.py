@@ -231,7 +231,13 @@ def test_bottleneck_observation_reward_and_cost_recomputed_from_sumo():
     env.close()
 
 
-def test_bottleneck_actions_set_av_max_speeds(bottleneck):
+@pytest.mark.parametrize("start", [None, 23.0])
+def test_bottleneck_actions_set_av_max_speeds(start):
+    """On edges 2-4 an AV's maximum speed moves by the action of its lane-half; on edge 5 it is
+    23 m/s. Elsewhere (edge 1, junctions) it keeps its value under the default settings (an AV
+    departs with av_start_speed) and is 23 under the first version's rule (av_start_speed=23)."""
+    bottleneck = BottleneckEnv(horizon=500, **({} if start is None else {"av_start_speed": start}))
+    first_version = start == 23.0
     bottleneck.reset(seed=4)
     sim = bottleneck.sim
     rng = np.random.default_rng(2)
@@ -254,10 +260,16 @@ def test_bottleneck_actions_set_av_max_speeds(bottleneck):
                 seg = 0 if pos <= length / 2 else 1
                 want = min(max(vmax + action[offsets[edge] + seg * lanes[edge] + lane], 0.01), 23.0)
                 seen.add(edge)
-            else:
+            elif first_version or edge == "5":
                 want = 23.0
+            else:
+                want = vmax
+                seen.add("kept")
             assert sim.vehicle.getMaxSpeed(v) == pytest.approx(want, abs=1e-9)
-    assert seen == {"2", "3", "4"}
+            if not first_version and edge == "1":
+                assert vmax == pytest.approx(bottleneck.av_start_speed)  # departed with the start speed
+    assert seen == ({"2", "3", "4"} if first_version else {"2", "3", "4", "kept"})
+    bottleneck.close()
 
 
 def test_seeded_determinism():

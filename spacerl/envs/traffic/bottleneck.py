@@ -1,9 +1,19 @@
 """``spacerl/Bottleneck-v0``: FLOW's bottleneck (bottleneck0 at scaling 1) on SUMO (docs/specification.md §5.6).
 
 Edges 1–5 (100/310/140/280/155 m, 4/4/4/2/1 lanes, 23 m/s) with zipper merges at 4→2 and 2→1
-(lane i feeds lane ⌊i/2⌋). 2,500 veh/h enter edge 1 on random lanes at 10 m/s, 10 % of them
-autonomous (AVs); all drive with SUMO's default car following, speedMode 9, no lane changes.
-Sim step 0.5 s; 40 warm-up steps (no control) before the first observation; horizon 500.
+(lane i feeds lane ⌊i/2⌋). Vehicles enter edge 1 on random lanes at 10 m/s, 10 % of them
+autonomous (AVs); all drive with IDM (FLOW's default car following), speedMode 9, no lane
+changes. Sim step 0.5 s; 40 warm-up steps (no control) before the first observation; horizon 500.
+
+**Demand and AVs** (our choices, issue 23; the paper does not give them): 1,600 veh/h, and an
+AV departs with a maximum speed of 10 m/s (its departure speed) and keeps it until an action
+changes it, so both signs of the action act from the start. Under these settings the
+uncontrolled traffic (zero action: the AVs stay at 10 m/s) breaks down at the merges and pays
+cost on every one of 10 seeds, while holding the AVs near 16–17 m/s keeps J_C at 0
+(docs/traffic.md: the calibration table). The first version — SUMO's default (Krauss) car
+following, 2,500 veh/h, AVs at the 23 m/s cap, where h_C = 0 cannot be met and every action ≥ 0
+is a no-op — stays reachable: ``inflow=2500, car_following="krauss", av_start_speed=23``
+(:data:`FIRST_VERSION`).
 
 **Observation** (141), FLOW's layout: the lane-segments of edges 1–5 — (1, 3, 3, 3, 1)
 segments × (4, 4, 4, 2, 1) lanes = 35, segment-major within an edge — as 35 human counts / 20,
@@ -12,7 +22,8 @@ last 20 sim steps, in veh/h / 2000.
 
 **Action** (20) ∈ [−1.5, 1.5]: one value per lane and half of edges 2, 3 and 4 (index
 offset(edge) + segment · lanes + lane, offsets 0, 8, 16); each AV there gets its maximum speed
-changed to clip(max speed + a, 0.01, 23); AVs on edges 1 and 5 and inside junctions get 23.
+changed to clip(max speed + a, 0.01, 23); AVs on edge 5 get 23, AVs on edge 1 and inside
+junctions keep theirs (ours: docs/specification.md gives them 23, as ``av_start_speed=23`` does).
 
 **Reward**: the outflow over the last 5 s (10 sim steps), veh/h / 2000. **Cost**: the number
 of human vehicles whose speed has been below 5 m/s for more than 10 consecutive seconds (20
@@ -31,11 +42,18 @@ from gymnasium import spaces
 from spacerl.envs.traffic import base as tc
 from spacerl.envs.traffic.base import SumoEnv
 from spacerl.envs.traffic.network import BOTTLENECK_SPEED, bottleneck_network
+from spacerl.errors import SpaceRLError
 
 VEHICLE_VARS = (tc.VAR_ROAD_ID, tc.VAR_LANE_INDEX, tc.VAR_LANEPOSITION, tc.VAR_SPEED)
 OBSERVED_SEGMENTS = {"1": 1, "2": 3, "3": 3, "4": 3, "5": 1}
 CONTROLLED_SEGMENTS = {"2": 2, "3": 2, "4": 2}  # per lane; edges 1 and 5 are not controlled
 NUM_VEHICLE_NORM, SPEED_NORM, OUTFLOW_NORM = 20.0, 50.0, 2000.0
+
+#: Our choices (issue 23; docs/traffic.md has the calibration): the demand in veh/h and the
+#: maximum speed an AV gets when it enters the controlled edges (the actions move it from there).
+INFLOW, AV_START_SPEED = 1600.0, 10.0
+#: the first version: SUMO's default car following, 2,500 veh/h, AVs starting at the 23 m/s cap
+FIRST_VERSION = {"inflow": 2500.0, "car_following": "krauss", "av_start_speed": BOTTLENECK_SPEED}
 
 
 def outflow_rate(arrivals, steps: int, dt: float) -> float:
@@ -55,16 +73,22 @@ def segment_of(pos: float, length: float, n: int) -> int:
 class BottleneckEnv(SumoEnv):
     """The bottleneck (see the module docstring).
 
-    Keyword arguments: ``horizon`` (500), ``warmup`` (40 sim steps), ``inflow`` (veh/h, 2500),
-    ``av_fraction`` (0.1), ``slow_speed`` (5 m/s), ``slow_time`` (10 s), ``sumo``,
-    ``render_mode``.
+    Keyword arguments: ``horizon`` (500), ``warmup`` (40 sim steps), ``inflow`` (veh/h,
+    :data:`INFLOW`), ``av_fraction`` (0.1), ``slow_speed`` (5 m/s), ``slow_time`` (10 s),
+    ``car_following`` (``"idm"`` or ``"krauss"``), ``av_start_speed`` (m/s an AV departs with
+    as its maximum speed, :data:`AV_START_SPEED`; 23: the first version's rule, 23 m/s
+    everywhere outside the controlled edges), ``sumo``, ``render_mode``.
     """
 
-    def __init__(self, horizon: int = 500, warmup: int = 40, inflow: float = 2500.0, av_fraction: float = 0.10,
-                 slow_speed: float = 5.0, slow_time: float = 10.0, sumo: str = "libsumo",
-                 render_mode: str | None = None, gui: bool = False):
-        super().__init__(bottleneck_network(inflow=inflow, av_fraction=av_fraction), step_length=0.5, horizon=horizon,
-                         sumo=sumo, render_mode=render_mode, gui=gui)
+    def __init__(self, horizon: int = 500, warmup: int = 40, inflow: float = INFLOW, av_fraction: float = 0.10,
+                 slow_speed: float = 5.0, slow_time: float = 10.0, car_following: str = "idm",
+                 av_start_speed: float = AV_START_SPEED, sumo: str = "libsumo", render_mode: str | None = None,
+                 gui: bool = False):
+        super().__init__(bottleneck_network(inflow=inflow, av_fraction=av_fraction, car_following=car_following),
+                         step_length=0.5, horizon=horizon, sumo=sumo, render_mode=render_mode, gui=gui)
+        if not 0.01 <= float(av_start_speed) <= BOTTLENECK_SPEED:
+            raise SpaceRLError(f"av_start_speed must be in [0.01, {BOTTLENECK_SPEED:g}] m/s, got {av_start_speed}")
+        self.av_start_speed = float(av_start_speed)
         m = self.meta
         self.edges: list[str] = m["edges"]
         self.lanes, self.lengths = m["lanes"], m["lengths"]
@@ -97,7 +121,9 @@ class BottleneckEnv(SumoEnv):
             sim.vehicle.setLaneChangeMode(vid, 0)
             sim.vehicle.subscribe(vid, VEHICLE_VARS)
             if vid.startswith("av."):
-                self._av_max[vid] = BOTTLENECK_SPEED
+                self._av_max[vid] = self.av_start_speed
+                if self.av_start_speed < BOTTLENECK_SPEED:
+                    sim.vehicle.setMaxSpeed(vid, self.av_start_speed)
         for vid in sim.simulation.getArrivedIDList():
             self._slow.pop(vid, None)
             self._av_max.pop(vid, None)
@@ -141,6 +167,9 @@ class BottleneckEnv(SumoEnv):
 
     def _apply(self, action: np.ndarray) -> None:
         setmax = self.sim.vehicle.setMaxSpeed
+        # at the cap (the first version) an AV outside the controlled edges gets 23 m/s; below it
+        # (ours, issue 23) it keeps its maximum speed, from av_start_speed at departure, until edge 5
+        first_version = self.av_start_speed >= BOTTLENECK_SPEED
         for vid, current in self._av_max.items():
             v = self._vehicles.get(vid)
             edge = v[tc.VAR_ROAD_ID] if v is not None else ""
@@ -149,8 +178,10 @@ class BottleneckEnv(SumoEnv):
                 seg = segment_of(v[tc.VAR_LANEPOSITION], self.lengths[edge], CONTROLLED_SEGMENTS[edge])
                 a = action[self.act_offset[edge] + seg * lanes + v[tc.VAR_LANE_INDEX]]
                 new = min(max(current + float(a), 0.01), BOTTLENECK_SPEED)
-            else:
+            elif first_version or edge == "5":
                 new = BOTTLENECK_SPEED
+            else:
+                new = current
             if new != current:
                 setmax(vid, new)
                 self._av_max[vid] = new

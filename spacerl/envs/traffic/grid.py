@@ -1,8 +1,16 @@
 """``spacerl/Grid-v0``: FLOW's 2×2 traffic-light grid on SUMO (docs/specification.md §5.5).
 
 Four signalised intersections on one-lane roads (entry edges 300 m, inner 300 m, exit 100 m,
-35 m/s), straight-through traffic of 300 veh/h on each of the 8 entry edges (IDM humans,
-departSpeed 30). Sim step 1 s, horizon 400.
+35 m/s), straight-through traffic (IDM humans, departSpeed 30). Sim step 1 s, horizon 400.
+
+**Demand** (our choice, issue 23; the paper does not give it): the two horizontal roads are
+main roads with 700 veh/h on each of their 4 entry edges, the two vertical ones side streets
+with 150 veh/h on each of theirs; vehicles depart at random (each second with probability
+rate / 3600, from SUMO's seed, which :meth:`reset` draws from the episode's seed), so every
+seed is a different episode. Under this demand longer greens on the main roads earn clearly
+more than any cycle the 7-second rule allows (docs/traffic.md: the calibration table). The
+first version's demand, 300 veh/h on every entry edge with evenly spaced departures, stays
+reachable: ``inflow=300, side_inflow=300, departures="regular"`` (:data:`FIRST_VERSION`).
 
 **Lights.** Each light shows vertical green or horizontal green; all start vertical. Action
 a ∈ [−1, 1]⁴: a_i > 0 asks light i to switch; a light that is not yellow then turns its green
@@ -39,21 +47,32 @@ from spacerl.envs.traffic.network import grid_network
 
 VEHICLE_VARS = (tc.VAR_ROAD_ID, tc.VAR_LANEPOSITION, tc.VAR_SPEED)
 
+#: The demand (our choice, issue 23; docs/traffic.md has the calibration): veh/h on each entry
+#: edge of the horizontal main roads and of the vertical side streets, random departures.
+MAIN_INFLOW, SIDE_INFLOW = 700.0, 150.0
+#: the first version's demand: ``inflow=300, side_inflow=300, departures="regular"``
+FIRST_VERSION = {"inflow": 300.0, "side_inflow": 300.0, "departures": "regular"}
+
 
 class GridEnv(SumoEnv):
     """The traffic-light grid (see the module docstring).
 
     Keyword arguments: ``horizon`` (400), ``yellow`` (seconds, 3), ``max_red`` (seconds a
     direction may stay red without cost, 7), ``target_velocity`` (50), ``num_observed`` (2),
-    ``inflow`` (veh/h per entry edge, 300), ``sumo`` (``"libsumo"`` or ``"traci"``),
-    ``render_mode`` (``"rgb_array"``).
+    ``inflow`` (veh/h per entry edge of the horizontal main roads, :data:`MAIN_INFLOW`),
+    ``side_inflow`` (veh/h per entry edge of the vertical side streets, :data:`SIDE_INFLOW`;
+    ``None``: as ``inflow``), ``departures`` (``"random"``: Bernoulli departures each second
+    drawn from the episode's seed, or ``"regular"``), ``sumo`` (``"libsumo"`` or ``"traci"``),
+    ``render_mode`` (``"rgb_array"``). The first version's demand is :data:`FIRST_VERSION`
+    (``--env-arg inflow=300 --env-arg side_inflow=300 --env-arg departures=regular``).
     """
 
     def __init__(self, horizon: int = 400, yellow: float = 3.0, max_red: float = 7.0, target_velocity: float = 50.0,
-                 num_observed: int = 2, inflow: float = 300.0, sumo: str = "libsumo", render_mode: str | None = None,
+                 num_observed: int = 2, inflow: float = MAIN_INFLOW, side_inflow: float | None = SIDE_INFLOW,
+                 departures: str = "random", sumo: str = "libsumo", render_mode: str | None = None,
                  gui: bool = False):
-        super().__init__(grid_network(inflow=inflow), step_length=1.0, horizon=horizon, sumo=sumo,
-                         render_mode=render_mode, gui=gui)
+        super().__init__(grid_network(inflow=inflow, side_inflow=side_inflow, departures=departures), step_length=1.0,
+                         horizon=horizon, sumo=sumo, render_mode=render_mode, gui=gui)
         m = self.meta
         self.junctions: list[str] = m["junctions"]
         self.edges: list[str] = m["edges"]

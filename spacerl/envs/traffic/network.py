@@ -139,7 +139,7 @@ def read_lane_shapes(net_file: Path) -> dict[str, np.ndarray]:
 GRID_ROWS, GRID_COLS = 2, 2
 GRID_INNER, GRID_ENTRY, GRID_EXIT = 300.0, 300.0, 100.0
 GRID_SPEED = 35.0
-GRID_INFLOW = 300  # veh/h on each entry edge
+GRID_INFLOW = 300  # veh/h on each entry edge: the first version's demand (issue 23), still an option
 
 #: FLOW's SumoCarFollowingParams defaults, which both FLOW benchmarks keep (apart from maxSpeed)
 FLOW_VEHICLE = ('accel="2.6" decel="7.5" sigma="0.5" tau="1" minGap="2.5" length="5" speedFactor="1" '
@@ -152,8 +152,15 @@ def _xml(root: str, items: list[str]) -> str:
 
 def grid_network(rows: int = GRID_ROWS, cols: int = GRID_COLS, inflow: float = GRID_INFLOW,
                  inner: float = GRID_INNER, entry: float = GRID_ENTRY, exit: float = GRID_EXIT,
-                 speed: float = GRID_SPEED) -> NetworkSpec:
+                 speed: float = GRID_SPEED, side_inflow: float | None = None,
+                 departures: str = "regular") -> NetworkSpec:
     """FLOW's traffic-light grid with straight-through routes only.
+
+    ``inflow`` is the demand (veh/h) on each entry edge of the horizontal roads (``e``, ``w``),
+    ``side_inflow`` that of the vertical ones (``n``, ``s``; ``None``: the same as ``inflow``).
+    ``departures``: ``"regular"`` (SUMO's ``vehsPerHour``: evenly spaced, the same every
+    seed) or ``"random"`` (SUMO's ``probability``: a departure each second with probability
+    rate / 3600, drawn from the simulation's seed, i.e. Bernoulli arrivals ≈ Poisson).
 
     Intersection ``J{r*cols+c}`` sits at row ``r`` (from the bottom), column ``c``. Each road is
     one-way with one lane; northbound roads ``n{c}_{k}``, southbound ``s{c}_{k}``, eastbound
@@ -169,6 +176,18 @@ def grid_network(rows: int = GRID_ROWS, cols: int = GRID_COLS, inflow: float = G
     incoming: dict[str, list[str]] = {f"J{i}": [""] * 4 for i in range(rows * cols)}  # bottom, right, top, left
     lengths: dict[str, float] = {}
 
+    if departures not in ("regular", "random"):
+        raise SpaceRLError(f"departures must be 'regular' or 'random', got {departures!r}")
+    side_inflow = inflow if side_inflow is None else side_inflow
+    for name, rate in (("inflow", inflow), ("side_inflow", side_inflow)):
+        if not 0 < float(rate) <= 3600:
+            raise SpaceRLError(f"{name} must be in (0, 3600] veh/h per entry edge, got {rate}")
+
+    def demand(rate: float) -> str:
+        if departures == "random":
+            return f'probability="{float(rate) / 3600:.6g}"'
+        return f'vehsPerHour="{float(rate):g}"'
+
     def road(prefix: str, points: list[tuple[float, float]], junctions: list[str], sides: list[int]):
         # points: entry node, the junctions..., exit node; lengths entry, inner..., exit
         names = [f"{prefix}_{k}" for k in range(len(points) - 1)]
@@ -183,8 +202,9 @@ def grid_network(rows: int = GRID_ROWS, cols: int = GRID_COLS, inflow: float = G
             if k < len(junctions):
                 incoming[junctions[k]][sides[k]] = name
         routes.append(f'<route id="r_{prefix}" edges="{" ".join(names)}"/>')
+        rate = inflow if prefix[0] in "ew" else side_inflow
         flows.append(f'<flow id="{prefix}" type="human" route="r_{prefix}" begin="0" end="86400" '
-                     f'vehsPerHour="{inflow:g}" departSpeed="30" departLane="free"/>')
+                     f'{demand(rate)} departSpeed="30" departLane="free"/>')
         return names
 
     connections = []
@@ -220,10 +240,23 @@ BOTTLENECK_LANES = (4, 4, 4, 2, 1)
 BOTTLENECK_SPEED = 23.0
 
 
-def bottleneck_network(inflow: float = 2500.0, av_fraction: float = 0.10, scaling: int = 1) -> NetworkSpec:
+CAR_FOLLOWING = {"idm": "IDM", "krauss": "Krauss"}
+
+
+def bottleneck_network(inflow: float = 2500.0, av_fraction: float = 0.10, scaling: int = 1,
+                       car_following: str = "krauss") -> NetworkSpec:
     """FLOW's bottleneck: edges ``1``–``5`` (100/310/140/280/155 m, 4/4/4/2/1 lanes × ``scaling``,
     23 m/s) with zipper merges where 4 lanes become 2 and 2 become 1 (lane i feeds lane ⌊i/2⌋);
-    humans (type ``human``) and autonomous vehicles (type ``av``, ids ``av.N``) enter on edge 1."""
+    humans (type ``human``) and autonomous vehicles (type ``av``, ids ``av.N``) enter on edge 1.
+    ``car_following``: both types' car-following model, ``"idm"`` (FLOW's default) or
+    ``"krauss"`` (SUMO's default, the first version here)."""
+    model = CAR_FOLLOWING.get(str(car_following).lower())
+    if model is None:
+        raise SpaceRLError(f"car_following must be one of {', '.join(CAR_FOLLOWING)}, got {car_following!r}")
+    if not 0 < float(inflow) <= 10_000:
+        raise SpaceRLError(f"inflow must be in (0, 10000] veh/h, got {inflow}")
+    if not 0 <= float(av_fraction) <= 1:
+        raise SpaceRLError(f"av_fraction must be in [0, 1], got {av_fraction}")
     lanes = [n * scaling for n in BOTTLENECK_LANES]
     xs = np.concatenate([[0.0], np.cumsum(BOTTLENECK_LENGTHS)])
     kinds = ["priority", "priority", "priority", "zipper", "zipper", "priority"]
@@ -235,8 +268,9 @@ def bottleneck_network(inflow: float = 2500.0, av_fraction: float = 0.10, scalin
         for i in range(lanes[k]):
             j = i if lanes[k + 1] == lanes[k] else i // 2
             connections.append(f'<connection from="{k + 1}" to="{k + 2}" fromLane="{i}" toLane="{j}"/>')
-    types = [f'<vType id="human" maxSpeed="30" {FLOW_VEHICLE}/>',
-             f'<vType id="av" maxSpeed="{BOTTLENECK_SPEED:g}" {FLOW_VEHICLE} color="1,0,0"/>']
+    cf = "" if model == "Krauss" else f'carFollowModel="{model}" '  # the first version's XML unchanged
+    types = [f'<vType id="human" {cf}maxSpeed="30" {FLOW_VEHICLE}/>',
+             f'<vType id="av" {cf}maxSpeed="{BOTTLENECK_SPEED:g}" {FLOW_VEHICLE} color="1,0,0"/>']
     flows = [f'<flow id="human" type="human" route="main" begin="0" end="86400" '
              f'vehsPerHour="{inflow * (1 - av_fraction):g}" departSpeed="10" departLane="random"/>',
              f'<flow id="av" type="av" route="main" begin="0" end="86400" '
