@@ -59,6 +59,11 @@ BUDGETS = {
 SETTINGS_ADDED_LATER = {"network": "auto", "sampling": "auto", "env_kwargs": None, "divergence": "kl",
                         "max_divergence_kl": None, "baseline_log_std": None}
 TABLE2_UPDATES = 5  # Table 2 times a few updates at the paper's batch size
+#: Tasks whose environment's default settings changed after runs were committed, with a name
+#: of the current settings that enters their runs' ids, so that a run directory made under the
+#: old defaults is never taken for a run under the new ones (the traffic demand of issue 23;
+#: the first versions stay reachable as env_kwargs, docs/traffic.md).
+ENV_REVISIONS = {"Grid": "demand-2026-12-17", "Bottleneck": "idm-1600-av10"}
 
 
 @dataclass(frozen=True)
@@ -155,7 +160,8 @@ class RunSpec:
         for name, default in SETTINGS_ADDED_LATER.items():  # at their default they define nothing new
             if defining.get(name) == default or (default is None and defining.get(name) in (None, {}, [])):
                 defining.pop(name, None)
-        digest = hashlib.sha1(json.dumps(defining, sort_keys=True).encode()).hexdigest()[:8]
+        hashed = dict(defining, env_revision=ENV_REVISIONS[self.task]) if self.task in ENV_REVISIONS else defining
+        digest = hashlib.sha1(json.dumps(hashed, sort_keys=True).encode()).hexdigest()[:8]
         parts = [self.task, self.algo]
         if self.baseline:
             parts.append(self.baseline.split(":")[-1])
