@@ -34,6 +34,44 @@ def mlp(sizes: Sequence[int], activation: str = "tanh", out_gain: float = 1.0) -
     return nn.Sequential(*layers)
 
 
+def numpy_mlp(net: nn.Sequential):
+    """The function ``x ↦ net(x)`` of an :func:`mlp` in numpy float32, on a snapshot of its weights.
+
+    For the sampler's small batches (20 ant copies per step) torch's per-call overhead is most of
+    a forward pass; this one is a few matrix products. Its results equal torch's to float32
+    rounding (tests/test_policy_math.py), not bit for bit (the libraries sum in other orders).
+    The snapshot is not updated when the parameters change: take a new one per batch.
+    """
+    layers = []
+    for module in net:
+        if isinstance(module, nn.Linear):
+            w = module.weight.detach().to("cpu", torch.float32).numpy().T.copy()
+            b = module.bias.detach().to("cpu", torch.float32).numpy().copy()
+            layers.append(("linear", w, b))
+        elif isinstance(module, nn.Tanh):
+            layers.append(("tanh", None, None))
+        elif isinstance(module, nn.ReLU):
+            layers.append(("relu", None, None))
+        else:
+            raise TypeError(f"numpy_mlp: unsupported layer {type(module).__name__}")
+
+    def forward(x: np.ndarray) -> np.ndarray:
+        h = np.asarray(x, dtype=np.float32)
+        if h.ndim > 2:
+            h = h.reshape(len(h), -1)
+        for kind, w, b in layers:
+            if kind == "linear":
+                h = h @ w
+                h += b
+            elif kind == "tanh":
+                np.tanh(h, out=h)
+            else:
+                np.maximum(h, 0.0, out=h)
+        return h
+
+    return forward
+
+
 def flat_obs(obs: torch.Tensor) -> torch.Tensor:
     """A batch of observations as (batch, features): images and other arrays are flattened."""
     return obs if obs.dim() <= 2 else obs.flatten(1)
@@ -76,6 +114,10 @@ class GaussianMLPPolicy(Policy):
     def distribution(self, obs):
         return DiagGaussian(self.mean_net(flat_obs(obs)), self.log_std)
 
+    def numpy_head(self):
+        """``obs ↦ mean`` in numpy float32 (:func:`numpy_mlp`), for sampling."""
+        return numpy_mlp(self.mean_net)
+
 
 class CategoricalMLPPolicy(Policy):
     """Categorical distribution over ``n_actions`` with MLP logits."""
@@ -90,6 +132,10 @@ class CategoricalMLPPolicy(Policy):
 
     def distribution(self, obs):
         return Categorical(self.logits_net(flat_obs(obs)))
+
+    def numpy_head(self):
+        """``obs ↦ logits`` in numpy float32 (:func:`numpy_mlp`), for sampling."""
+        return numpy_mlp(self.logits_net)
 
 
 #: The CNN of Table 1 (docs/specification.md §5.8, car-racing): two convolutions of 24 and 12 channels, then dense

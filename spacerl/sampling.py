@@ -28,8 +28,9 @@ import numpy as np
 import torch
 
 from spacerl.chunks import as_float_tensor
+from spacerl.distributions import Categorical
 from spacerl.envs.vector import VecEnv
-from spacerl.policies import Policy
+from spacerl.policies import CategoricalMLPPolicy, GaussianMLPPolicy, Policy
 
 if TYPE_CHECKING:
     from spacerl.baselines import Baseline
@@ -189,10 +190,39 @@ class Sampler:
                 batch.seconds = time.perf_counter() - start
                 return batch
         device = next(policy.parameters()).device if isinstance(policy, torch.nn.Module) else torch.device("cpu")
-
-        def act(obs: np.ndarray) -> np.ndarray:
-            # sampled on the CPU from the run's generator, whatever the policy's device
-            return policy.distribution(as_float_tensor(obs, device)).to("cpu").sample(generator).numpy()
-
         with torch.no_grad(), torch_threads(1):
+            act = numpy_actions(policy, generator) if device.type == "cpu" else None
+            if act is None:
+                def act(obs: np.ndarray) -> np.ndarray:
+                    # sampled on the CPU from the run's generator, whatever the policy's device
+                    return policy.distribution(as_float_tensor(obs, device)).to("cpu").sample(generator).numpy()
+
             return run_rollout(env, act, seeds, self.n_steps)
+
+
+def numpy_actions(policy, generator: torch.Generator) -> Callable[[np.ndarray], np.ndarray] | None:
+    """The sampler's actions of an MLP policy with its forward pass in numpy (``None`` for others).
+
+    The same draws as ``policy.distribution(obs).sample(generator)`` — the noise still comes from
+    ``generator``, in the same order and shape — on a mean (or logits) computed by
+    :func:`~spacerl.policies.numpy_mlp`, which equals torch's to float32 rounding: at the small
+    batches of the ant tasks (20 copies) torch's per-call overhead was most of the policy's time.
+    """
+    if isinstance(policy, GaussianMLPPolicy):
+        mean_fn = policy.numpy_head()
+        std = torch.exp(policy.log_std.detach().to("cpu", torch.float32)).numpy()
+
+        def gaussian(obs: np.ndarray) -> np.ndarray:
+            mean = mean_fn(obs)
+            noise = torch.randn(mean.shape, generator=generator, dtype=torch.float32).numpy()
+            return mean + std * noise
+
+        return gaussian
+    if isinstance(policy, CategoricalMLPPolicy):
+        logits_fn = policy.numpy_head()
+
+        def categorical(obs: np.ndarray) -> np.ndarray:
+            return Categorical(torch.from_numpy(logits_fn(obs))).sample(generator).numpy()
+
+        return categorical
+    return None

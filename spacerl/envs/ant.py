@@ -40,6 +40,7 @@ import os
 from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
+import numba as nb
 import numpy as np
 
 from spacerl.config import TABLE1
@@ -407,6 +408,7 @@ class SubtreeCom:
         # rows ordered (basis function, leg) to match B.reshape(n, -1) below
         self.weights = np.array(w).transpose(1, 0, 2).reshape(8 * self.nleg, 3) / total
         self._columns = [np.ascontiguousarray(self.weights[:, k : k + 1]) for k in range(3)]
+        self._weights_c = np.ascontiguousarray(self.weights)
         self.qadr = np.array(qadr[0] + qadr[1])  # hips, then ankles
         self.dadr = np.array(dadr[0] + dadr[1])
 
@@ -420,13 +422,23 @@ class SubtreeCom:
 
     def __call__(self, qpos: np.ndarray, qvel: np.ndarray, com: np.ndarray, com_vel: np.ndarray) -> None:
         """Write the subtree COM and its velocity of the states ``(qpos, qvel)`` into ``com``
-        and ``com_vel`` (``(n, 3)`` each)."""
+        and ``com_vel`` (``(n, 3)`` each).
+
+        One compiled loop over the copies (:func:`_subtree_com_kernel`): a few microseconds for
+        the sampler's 20 copies, where the vectorised numpy form (:meth:`numpy_com`, the
+        reference the tests compare it with) costs ~100 µs of per-call overhead at every step.
+        """
+        _subtree_com_kernel(np.ascontiguousarray(qpos, dtype=np.float64), np.ascontiguousarray(qvel, dtype=np.float64),
+                            self.qadr, self.dadr, self._weights_c, self.c0, self.nleg, com, com_vel)
+
+    def numpy_com(self, qpos: np.ndarray, qvel: np.ndarray, com: np.ndarray, com_vel: np.ndarray) -> None:
+        """:meth:`__call__` in vectorised numpy (the reference implementation)."""
         n, nleg = len(qpos), self.nleg
         if n == 1:
             # numpy sums the 32 terms of one column pairwise but several columns in order: two
             # columns keep a copy's result independent of the batch it is computed in
             c, v = np.empty((2, 3)), np.empty((2, 3))
-            self(np.repeat(qpos, 2, axis=0), np.repeat(qvel, 2, axis=0), c, v)
+            self.numpy_com(np.repeat(qpos, 2, axis=0), np.repeat(qvel, 2, axis=0), c, v)
             com[0], com_vel[0] = c[0], v[0]
             return
         # components along the first axis, copies along the last (contiguous) one
@@ -471,6 +483,67 @@ class SubtreeCom:
             ut = _cross(u, t)
             for k in range(3):
                 out[:, k] = origin[k] + v[k] + qw * t[k] + ut[k]
+
+
+@nb.njit(cache=True, nogil=True)
+def _subtree_com_kernel(qpos, qvel, qadr, dadr, weights, c0, nleg, com, com_vel):  # pragma: no cover - compiled
+    """:meth:`SubtreeCom.numpy_com` as a loop over the copies: the same terms in the same order
+    (each column's 8·nleg products summed row by row, then c₀; the quaternion rotation)."""
+    basis = np.empty((8, nleg))
+    deriv = np.empty((8, nleg))
+    local = np.empty(3)
+    lvel = np.empty(3)
+    moving = np.empty(3)
+    for i in range(qpos.shape[0]):
+        for j in range(nleg):
+            th, ph = qpos[i, qadr[j]], qpos[i, qadr[nleg + j]]
+            dth, dph = qvel[i, dadr[j]], qvel[i, dadr[nleg + j]]
+            c1, s1, c2, s2 = math.cos(th), math.sin(th), math.cos(ph), math.sin(ph)
+            cc, cs, sc, ss = c2 * c1, c2 * s1, s2 * c1, s2 * s1
+            basis[0, j], basis[1, j], basis[2, j], basis[3, j] = c1, s1, c2, s2
+            basis[4, j], basis[5, j], basis[6, j], basis[7, j] = cc, cs, sc, ss
+            deriv[0, j], deriv[1, j] = -s1 * dth, c1 * dth
+            deriv[2, j], deriv[3, j] = -s2 * dph, c2 * dph
+            deriv[4, j] = -sc * dph - cs * dth
+            deriv[5, j] = -ss * dph + cc * dth
+            deriv[6, j] = cc * dph - ss * dth
+            deriv[7, j] = cs * dph + sc * dth
+        for k in range(3):
+            local[k] = 0.0
+            lvel[k] = 0.0
+        # rows of ``weights`` are ordered (basis function f, leg j): row f·nleg + j
+        for f in range(8):
+            for j in range(nleg):
+                r = f * nleg + j
+                for k in range(3):
+                    local[k] += basis[f, j] * weights[r, k]
+                    lvel[k] += deriv[f, j] * weights[r, k]
+        for k in range(3):
+            local[k] = local[k] + c0[k]
+        qw, qx, qy, qz = qpos[i, 3], qpos[i, 4], qpos[i, 5], qpos[i, 6]
+        inv = 1.0 / math.sqrt(qw * qw + qx * qx + qy * qy + qz * qz)
+        ux, uy, uz = qx * inv, qy * inv, qz * inv
+        qw = qw * inv
+        wx, wy, wz = qvel[i, 3], qvel[i, 4], qvel[i, 5]
+        moving[0] = (wy * local[2] - wz * local[1]) + lvel[0]
+        moving[1] = (wz * local[0] - wx * local[2]) + lvel[1]
+        moving[2] = (wx * local[1] - wy * local[0]) + lvel[2]
+        for which in range(2):
+            v = local if which == 0 else moving
+            tx = 2.0 * (uy * v[2] - uz * v[1])
+            ty = 2.0 * (uz * v[0] - ux * v[2])
+            tz = 2.0 * (ux * v[1] - uy * v[0])
+            utx = uy * tz - uz * ty
+            uty = uz * tx - ux * tz
+            utz = ux * ty - uy * tx
+            if which == 0:
+                com[i, 0] = qpos[i, 0] + v[0] + qw * tx + utx
+                com[i, 1] = qpos[i, 1] + v[1] + qw * ty + uty
+                com[i, 2] = qpos[i, 2] + v[2] + qw * tz + utz
+            else:
+                com_vel[i, 0] = qvel[i, 0] + v[0] + qw * tx + utx
+                com_vel[i, 1] = qvel[i, 1] + v[1] + qw * ty + uty
+                com_vel[i, 2] = qvel[i, 2] + v[2] + qw * tz + utz
 
 
 def _cross(a, b):

@@ -1,0 +1,76 @@
+"""The faster paths of issue 24 against the reference implementations they replace."""
+
+import mujoco
+import numpy as np
+import pytest
+import torch
+
+from spacerl.envs.ant import SubtreeCom, ant_xml
+from spacerl.policies import CategoricalMLPPolicy, GaussianMLPPolicy, numpy_mlp
+from spacerl.sampling import Sampler, batch_generator, batch_seeds, numpy_actions
+from spacerl.tasks import make_vec_env
+
+
+@pytest.mark.parametrize("activation", ["tanh", "relu"])
+def test_numpy_mlp_equals_torch(activation):
+    torch.manual_seed(0)
+    policy = GaussianMLPPolicy(32, 8, hidden=(64, 32), activation=activation)
+    with torch.no_grad():  # weights of a trained size, so that every layer matters
+        for p in policy.parameters():
+            p.mul_(3.0).add_(0.1)
+    x = np.random.default_rng(0).normal(scale=2.0, size=(20, 32))
+    ref = policy.mean_net(torch.as_tensor(x, dtype=torch.float32)).detach().numpy()
+    out = numpy_mlp(policy.mean_net)(x)
+    assert out.dtype == np.float32 and out.shape == (20, 8)
+    np.testing.assert_allclose(out, ref, rtol=1e-5, atol=1e-6 * np.abs(ref).max())
+
+
+def test_numpy_actions_are_the_torch_samples():
+    torch.manual_seed(1)
+    gauss = GaussianMLPPolicy(9, 2)
+    with torch.no_grad():
+        gauss.log_std.fill_(-0.7)
+    obs = np.random.default_rng(1).normal(size=(200, 9))
+    fast = numpy_actions(gauss, torch.Generator().manual_seed(5))
+    ref_gen = torch.Generator().manual_seed(5)
+    for _ in range(3):  # the generator advances the same way
+        with torch.no_grad():
+            ref = gauss.distribution(torch.as_tensor(obs, dtype=torch.float32)).sample(ref_gen).numpy()
+        np.testing.assert_allclose(fast(obs), ref, rtol=0, atol=1e-5)
+    cat = CategoricalMLPPolicy(9, 5)
+    with torch.no_grad():
+        for p in cat.parameters():
+            p.mul_(20.0)
+    fast = numpy_actions(cat, torch.Generator().manual_seed(5))
+    ref_gen = torch.Generator().manual_seed(5)
+    with torch.no_grad():
+        ref = cat.distribution(torch.as_tensor(obs, dtype=torch.float32)).sample(ref_gen).numpy()
+    assert (fast(obs) == ref).mean() > 0.99  # float32 rounding may move a draw that sits on a boundary
+
+
+def test_sampler_batch_with_numpy_policy_equals_torch_policy(monkeypatch):
+    import spacerl.sampling as sampling
+
+    env = make_vec_env("AntCircle", 4)
+    torch.manual_seed(0)
+    policy = GaussianMLPPolicy(env.observation_space.shape[0], env.action_space.shape[0])
+    sampler = Sampler(env, 30)
+    fast = sampler.collect(policy, batch_seeds(0, 0, 4), batch_generator(0, 0, 1))
+    monkeypatch.setattr(sampling, "numpy_actions", lambda policy, generator: None)
+    ref = sampler.collect(policy, batch_seeds(0, 0, 4), batch_generator(0, 0, 1))
+    np.testing.assert_allclose(fast.actions, ref.actions, rtol=0, atol=1e-5)
+    np.testing.assert_allclose(fast.obs, ref.obs, rtol=1e-6, atol=1e-6)
+    np.testing.assert_allclose(fast.rewards, ref.rewards, rtol=1e-5, atol=1e-6)
+
+
+def test_compiled_subtree_com_equals_numpy():
+    sc = SubtreeCom(mujoco.MjModel.from_xml_string(ant_xml()))
+    rng = np.random.default_rng(11)
+    for n in (1, 3, 20, 257):
+        qpos = np.column_stack([rng.uniform(-5, 5, (n, 3)), rng.normal(size=(n, 4)), rng.uniform(-4, 4, (n, 8))])
+        qvel = rng.normal(scale=3.0, size=(n, 14))
+        c, v, c_ref, v_ref = (np.empty((n, 3)) for _ in range(4))
+        sc(qpos, qvel, c, v)
+        sc.numpy_com(qpos, qvel, c_ref, v_ref)
+        np.testing.assert_allclose(c, c_ref, rtol=0, atol=1e-13)
+        np.testing.assert_allclose(v, v_ref, rtol=0, atol=1e-12)
