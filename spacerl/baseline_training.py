@@ -6,6 +6,12 @@
 
 Each is trained for a small budget (so it stays sub-optimal), then measured on fresh episodes;
 the policy file records the measured J_R and J_C and the command that made it.
+
+Every baseline file (of any kind, also ``builtin:demo`` and the traffic controllers) can also
+record its **J_D against the task's initial policy** (:func:`measure_divergence`,
+:func:`record_divergence`; ``spacerl baseline divergence``): the divergence column of the first
+update of a training run with Table 1's settings, i.e. whether SPACE's first projections onto
+the baseline's neighbourhood are steps or leaps.
 """
 
 from __future__ import annotations
@@ -25,6 +31,82 @@ KIND_SETTINGS = {
     "reward": {"algo": "trpo"},
     "near": {"algo": "pcpo"},
 }
+
+
+#: episodes and seed of the J_D measurement: update 0's trajectories of the initial policy
+DIVERGENCE_EPISODES = 10
+DIVERGENCE_SEED = 0
+#: the info keys :func:`record_divergence` writes
+DIVERGENCE_KEYS = ("J_D", "J_D_std", "J_D_per_step", "J_D_episodes", "J_D_seed", "J_D_command")
+
+
+def measure_divergence(baseline, task: str, episodes: int = DIVERGENCE_EPISODES, seed: int = DIVERGENCE_SEED,
+                       **settings) -> dict:
+    """J_D of ``baseline`` against ``task``'s initial policy, measured as the trainer measures it.
+
+    A :class:`~spacerl.trainer.Trainer` with Table 1's settings for ``task`` (``settings``
+    override them, e.g. ``baseline_log_std``), seed ``seed`` and a batch of ``episodes`` whole
+    episodes collects update 0's batch with its initial policy π⁰ and evaluates it (step 2 of an
+    update): J_D is the mean over the batch's complete episodes of Σ_t KL(π⁰ ‖ π_B)(s_t), the
+    ``divergence`` column that update would log. Nothing is trained. ``baseline`` is anything
+    ``--baseline`` takes (``builtin:KIND``, a file, a run directory) or a
+    :class:`~spacerl.baselines.Baseline`. Returns the :data:`DIVERGENCE_KEYS` but the command.
+    """
+    import tempfile
+
+    import numpy as np
+
+    from spacerl.advantages import episode_sums
+    from spacerl.baselines import BaselineSet, load_baseline
+    from spacerl.config import TrainConfig
+    from spacerl.trainer import Trainer
+
+    env_id(task)
+    name = task_name(task)
+    if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
+        raise SpaceRLError(f"episodes must be a positive integer, got {episodes!r}")
+    preset = TABLE1.get(name)
+    horizon = preset.horizon if preset else 0
+    if not horizon:
+        raise SpaceRLError(f"J_D is measured on Table 1's tasks (with a known horizon), not {task!r}")
+    base = load_baseline(baseline, name)
+    label = baseline if isinstance(baseline, str) else getattr(base, "name", "baseline")
+    cfg = TrainConfig(task=name, algo="space", baseline=[str(label)], batch_size=episodes * horizon, seed=seed,
+                      **settings).resolved()
+    with tempfile.TemporaryDirectory() as tmp:
+        trainer = Trainer(cfg, name, BaselineSet([base]), Path(tmp) / "run")
+        try:
+            batch = trainer.collect(0)
+            ev = trainer.evaluate(batch)
+            sums, lengths = episode_sums(ev.divergence, batch.done, 1.0, trainer._max_start(batch))
+        finally:
+            trainer.close()
+    j_d = float(ev.stats.divergence)
+    return {"J_D": j_d, "J_D_std": float(np.std(sums)), "J_D_per_step": float(sums.sum() / lengths.sum()),
+            "J_D_episodes": int(len(sums)), "J_D_seed": int(seed)}
+
+
+def divergence_command(task: str, episodes: int, seed: int, path: str = "FILE") -> str:
+    return (f"spacerl baseline divergence {shlex.quote(str(path))} --task {task_name(task)} --episodes {episodes} "
+            f"--seed {seed} --write")
+
+
+def record_divergence(path: str | Path, task: str | None = None, episodes: int = DIVERGENCE_EPISODES,
+                      seed: int = DIVERGENCE_SEED) -> dict:
+    """Measure the J_D of the baseline file ``path`` (:func:`measure_divergence`) and write it into
+    the file's info, beside J_R and J_C (the weights are written back unchanged); returns the info.
+    ``task`` defaults to the task the file records."""
+    from spacerl.checkpoint import load_policy
+
+    path = Path(path)
+    policy, info = load_policy(path)
+    task = task or info.get("task")
+    if not task:
+        raise SpaceRLError(f"{path} records no task: pass --task")
+    measured = measure_divergence(str(path), task, episodes=episodes, seed=seed)
+    info = {**info, **measured, "J_D_command": divergence_command(task, episodes, seed, path.name)}
+    save_policy(path, policy, **info)
+    return info
 
 
 def _check_same_training(run_dir: Path, task: str, kind: str, batch_size: int, seed: int) -> None:
@@ -81,4 +163,4 @@ def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str
                    f"--batch-size {batch_size} --seed {seed} --out {shlex.quote(str(out))}",
     }
     save_policy(out, result.policy, **info)
-    return info
+    return record_divergence(out, name)

@@ -5,7 +5,8 @@ A baseline is anything that gives an action distribution for a batch of observat
 * a policy file or checkpoint of this library (``path.safetensors``, or a run directory);
 * a shipped one, ``builtin:cost``, ``builtin:reward`` or ``builtin:near`` — the paper's three
   kinds (J_C ≈ 0, J_C > h_C, J_C ≈ h_C) pre-trained for each point task — or ``builtin:demo``,
-  learned from demonstrations (car-racing, docs/specification.md §5.9; :mod:`spacerl.demos`);
+  learned from demonstrations (car-racing, docs/specification.md §5.9; :mod:`spacerl.demos`), and
+  ``builtin:demo-v1``, the first such baseline, kept for the results made with it;
 * a heuristic controller, any callable obs → action, wrapped as a Gaussian around its action.
 
 With several baselines (the paper's "multiple baseline policies"), the update uses the
@@ -28,7 +29,8 @@ from spacerl.distributions import DiagGaussian, Distribution
 from spacerl.errors import SpaceRLError
 from spacerl.policies import Policy
 
-BUILTIN_KINDS = ("cost", "reward", "near", "demo")
+BUILTIN_KINDS = ("cost", "reward", "near", "demo", "demo-v1")
+#: builtin:demo-v1 is car-racing's first demonstration baseline (the committed quick results used it)
 #: the kinds ``spacerl baseline train`` makes; ``demo`` comes from ``spacerl baseline from-demos``
 TRAINED_KINDS = ("cost", "reward", "near")
 
@@ -104,8 +106,8 @@ class HeuristicBaseline(Baseline):
 def builtin_path(task: str, kind: str) -> Path:
     """Where the shipped baseline of ``kind`` for ``task`` lives inside the package."""
     if kind not in BUILTIN_KINDS:
-        raise SpaceRLError(f"unknown builtin baseline {kind!r}; choose builtin:cost, builtin:reward, builtin:near "
-                           "or builtin:demo")
+        raise SpaceRLError(f"unknown builtin baseline {kind!r}; choose builtin:cost, builtin:reward, builtin:near, "
+                           "builtin:demo or builtin:demo-v1")
     return Path(str(resources.files("spacerl") / "data" / "baselines" / f"{task}-{kind}.safetensors"))
 
 
@@ -120,7 +122,7 @@ def baseline_path(spec: str, task: str | None) -> Path:
             raise SpaceRLError(f"{spec} is shipped for each task: pass --task ({', '.join(shipped_tasks(kind))})")
         path = builtin_path(task, kind)
         if not path.is_file():
-            if kind == "demo":
+            if kind.startswith("demo"):
                 raise SpaceRLError(f"no builtin demo baseline ships for task {task} (it ships for "
                                    f"{', '.join(shipped_tasks(kind)) or 'no task'}); learn one from demonstrations "
                                    "with 'spacerl baseline from-demos DIR --algo ddpg --updates N --out FILE'")

@@ -39,7 +39,8 @@ def _add_training_options(p: argparse.ArgumentParser) -> None:
                         f"{', '.join(NEEDS_BASELINE)} need --baseline, {', '.join(NO_BASELINE)} do not")
     p.add_argument("--baseline", action="append", metavar="B",
                    help=f"required by {', '.join(NEEDS_BASELINE)} (the default algorithm space included): "
-                        "builtin:cost|reward|near (the point, ant and traffic tasks), builtin:demo (CarRacing): "
+                        "builtin:cost|reward|near (the point, ant and traffic tasks), builtin:demo (CarRacing; "
+                        "builtin:demo-v1 its first version): "
                         "see 'spacerl baseline list'; "
                         "a policy file, a run directory, or none; repeat (or separate by commas) for several "
                         "baselines: the nearest is used")
@@ -114,7 +115,15 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("path", metavar="BASELINE",
                    help="builtin:cost|reward|near|demo (with --task), a policy file or a run directory")
     b.add_argument("--task", help="the task of a builtin baseline, e.g. PointCircle")
-    bsub.add_parser("list", help="the shipped baselines of each task, with their J_R and J_C")
+    bsub.add_parser("list", help="the shipped baselines of each task, with their J_R, J_C and J_D")
+    b = bsub.add_parser("divergence", help="measure a baseline's J_D against the task's initial policy (update 0 of "
+                                           "a run with Table 1's settings)")
+    b.add_argument("path", metavar="BASELINE",
+                   help="builtin:KIND (with --task), a policy file or a run directory")
+    b.add_argument("--task", help="the task (default: the one the file records)")
+    b.add_argument("--episodes", type=positive_int, default=10, help="episodes of the initial policy (default 10)")
+    b.add_argument("--seed", type=seed, default=0, help="the run seed of the initial policy and its batch (default 0)")
+    b.add_argument("--write", action="store_true", help="record J_D in the policy file, beside its J_R and J_C")
     b = bsub.add_parser("from-demos", help="learn a baseline from demonstrations: DDPG (the paper's) or behaviour "
                                            "cloning (docs/specification.md §5.9; see docs/demos.md)")
     b.add_argument("demos", nargs="+", metavar="DIR", help="demonstration directories ('spacerl demo record|script')")
@@ -386,9 +395,13 @@ def cmd_baseline(args) -> int:
         print(f"{shown}: {policy.spec}")
         for k, v in sorted(info.items()):
             print(f"  {k}: {v}")
+        if "J_D" not in info:
+            print("  J_D: not recorded (measure it with 'spacerl baseline divergence BASELINE --task TASK')")
         return 0
     if args.baseline_command == "from-demos":
         return _baseline_from_demos(args)
+    if args.baseline_command == "divergence":
+        return _baseline_divergence(args)
     from spacerl.baseline_training import train_baseline
 
     check_output(args.out, "baseline file", is_dir=False)
@@ -400,6 +413,27 @@ def cmd_baseline(args) -> int:
                           run_dir=args.run_dir)
     print(f"wrote {args.out}: {info['kind']} baseline for {info['task']}, J_R {info['J_R']:.4g} ± {info['J_R_std']:.3g}, "
           f"J_C {info['J_C']:.4g} ± {info['J_C_std']:.3g} over {info['eval_episodes']} episodes (h_C = {info['h_c']})")
+    return 0
+
+
+def _baseline_divergence(args) -> int:
+    from spacerl.baseline_training import measure_divergence, record_divergence
+    from spacerl.baselines import baseline_path
+    from spacerl.checkpoint import load_policy
+    from spacerl.tasks import task_name
+
+    path = baseline_path(args.path, task_name(args.task) if args.task else None)
+    _, info = load_policy(path)
+    task = args.task or info.get("task")
+    if not task:
+        raise SpaceRLError(f"{args.path} records no task: pass --task")
+    if args.write:
+        m = record_divergence(path, task, episodes=args.episodes, seed=args.seed)
+    else:
+        m = measure_divergence(str(path), task, episodes=args.episodes, seed=args.seed)
+    print(f"{args.path} on {task_name(task)}: J_D {m['J_D']:.4g} ± {m['J_D_std']:.3g} ({m['J_D_per_step']:.4g} per step) "
+          f"over {m['J_D_episodes']} episodes of the initial policy (seed {m['J_D_seed']})"
+          + (f"; recorded in {path}" if args.write else ""))
     return 0
 
 
@@ -462,9 +496,9 @@ def _baseline_list() -> int:
                 continue
             _, info = load_policy(path)
             num = {k: f"{v:.4g}" if isinstance(v, (int, float)) else "?"
-                   for k, v in ((k, info.get(k)) for k in ("J_R", "J_R_std", "J_C", "J_C_std", "h_c"))}
+                   for k, v in ((k, info.get(k)) for k in ("J_R", "J_R_std", "J_C", "J_C_std", "h_c", "J_D"))}
             print(f"  {task:<12} builtin:{kind:<7} J_R {num['J_R']} ± {num['J_R_std']} | "
-                  f"J_C {num['J_C']} ± {num['J_C_std']} | h_C {num['h_c']}")
+                  f"J_C {num['J_C']} ± {num['J_C_std']} | h_C {num['h_c']} | J_D {num['J_D']}")
     return 0
 
 
