@@ -56,7 +56,10 @@ class StackedMLPCritic(nn.Module):
     def _normalised(self, obs: torch.Tensor) -> torch.Tensor:
         n_heads = len(self.weights[0])
         if self.trunks is not None:  # (heads, batch, features)
-            h = torch.stack([trunk(obs) for trunk in self.trunks])
+            # the trunks' input once for all heads (ConvTrunk.forward's own first step): scaling
+            # the frames was a tenth of a critic fit's time when each head did it
+            x = obs.permute(0, 3, 1, 2) * (1.0 / 255.0)
+            h = torch.stack([trunk.net(x).flatten(1) for trunk in self.trunks])
         else:
             obs = flat_obs(obs)
             h = obs.unsqueeze(0).expand(n_heads, *obs.shape)

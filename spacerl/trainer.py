@@ -44,7 +44,8 @@ from spacerl.config import TrainConfig
 from spacerl.critics import build_critic, numpy_values
 from spacerl.distributions import Distribution
 from spacerl.errors import SpaceRLError
-from spacerl.fisher import flat_grad, make_fisher_vector_product
+from spacerl.fisher import (flat_grad, make_fisher_vector_product, make_gaussian_fisher_vector_product,
+                            supports_jvp_fisher)
 from spacerl.logger import RunLogger
 from spacerl.policies import Policy, policy_for_spaces
 from spacerl.sampling import Batch, Sampler, batch_generator, batch_seeds, plan_sampling
@@ -314,9 +315,14 @@ class Trainer:
         sub = np.arange(0, n, stride)
         fisher_chunks = [sub[sl] for sl in self._slices(len(sub))]
         flat_obs = batch.flat("obs")
-        F = make_fisher_vector_product(
-            [lambda rows=rows: self.policy.distribution(as_float_tensor(flat_obs[rows], self.device))
-             for rows in fisher_chunks], params, cfg.cg_damping)
+        if supports_jvp_fisher(self.policy):  # Jᵀ Σ⁻¹ J v: the same F, 2–3× cheaper than the double backward
+            F = make_gaussian_fisher_vector_product(
+                self.policy, [lambda rows=rows: as_float_tensor(flat_obs[rows], self.device) for rows in fisher_chunks],
+                cfg.cg_damping)
+        else:
+            F = make_fisher_vector_product(
+                [lambda rows=rows: self.policy.distribution(as_float_tensor(flat_obs[rows], self.device))
+                 for rows in fisher_chunks], params, cfg.cg_damping)
         theta_k = parameters_to_vector(params).detach().clone()
 
         def evaluate(step: torch.Tensor) -> SurrogateChange:

@@ -74,3 +74,57 @@ def test_compiled_subtree_com_equals_numpy():
         sc.numpy_com(qpos, qvel, c_ref, v_ref)
         np.testing.assert_allclose(c, c_ref, rtol=0, atol=1e-13)
         np.testing.assert_allclose(v, v_ref, rtol=0, atol=1e-12)
+
+
+def _policies():
+    from spacerl.policies import GaussianCNNPolicy
+
+    torch.manual_seed(3)
+    mlp = GaussianMLPPolicy(12, 3, activation="tanh")
+    relu = GaussianMLPPolicy(12, 2, activation="relu")
+    cnn = GaussianCNNPolicy((40, 40, 3), 3)
+    for p in (mlp, relu, cnn):
+        with torch.no_grad():
+            p.log_std.copy_(torch.linspace(-0.8, 0.3, p.log_std.numel()))
+            for q in p.parameters():  # away from the small output layer of a fresh policy
+                q.add_(0.05 * torch.randn(q.shape))
+    g = torch.Generator().manual_seed(0)
+    return [(mlp, torch.randn(300, 12, generator=g)), (relu, torch.randn(300, 12, generator=g)),
+            (cnn, torch.randint(0, 256, (70, 40, 40, 3), generator=g, dtype=torch.uint8).float())]
+
+
+@pytest.mark.parametrize("which,conv_jacobian", [(0, True), (1, True), (2, True), (2, False)])
+def test_jacobian_fisher_vector_product_equals_double_backward(which, conv_jacobian):
+    from spacerl.fisher import make_fisher_vector_product, make_gaussian_fisher_vector_product, supports_jvp_fisher
+
+    policy, obs = _policies()[which]
+    assert supports_jvp_fisher(policy)
+    chunks = [slice(0, 45), slice(45, None)]  # chunks of unequal size are weighted by their states
+    params = list(policy.parameters())
+    ref = make_fisher_vector_product([lambda s=s: policy.distribution(obs[s]) for s in chunks], params, 1e-3)
+    fast = make_gaussian_fisher_vector_product(policy, [lambda s=s: obs[s] for s in chunks], 1e-3, conv_jacobian)
+    g = torch.Generator().manual_seed(1)
+    for _ in range(3):
+        v = torch.randn(sum(p.numel() for p in params), generator=g)
+        a, b = ref(v), fast(v)
+        assert float((a - b).norm() / a.norm()) < 1e-6
+    # the same step: conjugate gradient on either product
+    from spacerl.updates import trpo_step
+
+    grad = torch.randn(sum(p.numel() for p in params), generator=g)
+    s_ref, s_fast = trpo_step(grad, ref, 0.01, cg_iters=10), trpo_step(grad, fast, 0.01, cg_iters=10)
+    assert float((s_ref - s_fast).norm() / s_ref.norm()) < 1e-4
+
+
+def test_cnn_critics_share_their_input_and_equal_each_trunk_alone():
+    from spacerl.critics import StackedMLPCritic
+
+    torch.manual_seed(0)
+    critic = StackedMLPCritic(40 * 40 * 3, hidden=(16,), obs_shape=(40, 40, 3))
+    obs = torch.randint(0, 256, (9, 40, 40, 3), dtype=torch.uint8).float()
+    h = torch.stack([trunk(obs) for trunk in critic.trunks])  # each ConvTrunk on its own
+    for i, (w, b) in enumerate(zip(critic.weights, critic.biases)):
+        h = torch.baddbmm(b, h, w)
+        if i < len(critic.weights) - 1:
+            h = torch.tanh(h)
+    assert torch.equal(critic._normalised(obs), h.squeeze(-1))
