@@ -2,6 +2,7 @@
 equivalence of the fast ``state_pixels`` renderer with Gymnasium's own pictures.
 
     python benchmarks/bench_car_racing.py [--steps 1000] [--repeats 3] [--episodes 4] [--episode-steps 400]
+    python benchmarks/bench_car_racing.py --vec 8 --workers 2 --steps 300   # copies as training steps them
 
 Speed: both environments (through ``gymnasium.make``, with their wrappers) step the same
 actions from the same seeded track in alternation, ``--repeats`` runs of ``--steps`` steps each
@@ -125,6 +126,51 @@ def bench_equivalence(episodes: int, episode_steps: int, every: int, seed0: int 
             "worst_off16": offs.max()}
 
 
+def bench_vec(num_envs: int, steps: int, workers: int, seed: int = 0) -> dict:
+    """Steps/s of ``num_envs`` copies as training steps them: Gymnasium's CarRacing-v3 alone (one
+    copy, the reference), then ``make_vec_env("CarRacing", num_envs)`` in this process and in
+    ``workers`` worker processes — stepped with random actions, and sampling a batch of ``steps``
+    steps per copy with Table 1's CNN policy (the sampler; in the workers, each samples its own
+    copies' batch)."""
+    import torch
+
+    from spacerl.policies import policy_for_spaces
+    from spacerl.sampling import Sampler, batch_generator, batch_seeds
+    from spacerl.tasks import make_vec_env
+
+    out = {}
+    gym_env = gym.make("CarRacing-v3")
+    act = driver(np.random.default_rng(seed))
+    actions = [act(t) for t in range(steps)]
+    gym_env.reset(seed=seed)
+    t0 = time.perf_counter()
+    for a in actions:
+        _, _, term, trunc, _ = gym_env.step(a)
+        if term or trunc:
+            gym_env.reset()
+    out["gymnasium, 1 copy"] = steps / (time.perf_counter() - t0)
+    gym_env.close()
+    torch.manual_seed(0)
+    rng = np.random.default_rng(seed)
+    for w in (None, workers):
+        env = make_vec_env("CarRacing", num_envs, workers=w)
+        where = "this process" if not w else f"{w} workers"
+        policy = policy_for_spaces(env.observation_space, env.action_space)
+        env.reset(list(range(num_envs)))
+        for _ in range(10):  # warm-up (numba, the workers' first frames)
+            env.step(rng.uniform(-1, 1, (num_envs, 3)))
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            env.step(rng.uniform(-1, 1, (num_envs, 3)))
+        out[f"{num_envs} copies, {where}, env.step (random actions)"] = num_envs * steps / (time.perf_counter() - t0)
+        sampler = Sampler(env, steps, in_workers=bool(w))
+        t0 = time.perf_counter()
+        sampler.collect(policy, batch_seeds(seed, 0, num_envs), batch_generator(seed, 0, 1))
+        out[f"{num_envs} copies, {where}, sampler with the CNN policy"] = num_envs * steps / (time.perf_counter() - t0)
+        env.close()
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=1000, help="steps per timed run (1000: a whole episode)")
@@ -135,7 +181,15 @@ def main() -> None:
     ap.add_argument("--supersample", type=int, default=4)
     ap.add_argument("--skip-speed", action="store_true")
     ap.add_argument("--skip-equivalence", action="store_true")
+    ap.add_argument("--vec", type=int, default=0, help="only time N copies as training steps them (bench_vec)")
+    ap.add_argument("--workers", type=int, default=2, help="worker processes for --vec")
     args = ap.parse_args()
+    if args.vec:
+        rates = bench_vec(args.vec, args.steps, args.workers)
+        ref = rates["gymnasium, 1 copy"]
+        for name, r in rates.items():
+            print(f"{name:60s} {r:8.0f} steps/s  {r / ref:6.1f}x Gymnasium")
+        return
     if not args.skip_speed:
         s = bench_speed(args.steps, args.repeats)
         g, o = s["steps_per_s"]["gymnasium"], s["steps_per_s"]["spacerl"]
