@@ -247,3 +247,101 @@ def test_a_policy_that_cannot_be_pickled_is_sampled_step_by_step():
     batch = Sampler(vec, 5).collect(policy, [0, 1], torch.Generator().manual_seed(0))
     assert batch.obs.shape == (5, 2, 2)
     vec.close()
+
+
+# --- workers end with their parent, however it dies (issue 25 item 2) ------------------------
+
+PARENT = """
+import functools, os, sys, time
+import gymnasium as gym
+sys.path.insert(0, {root!r})
+from spacerl.envs.subproc import SubprocVecEnv
+vec = SubprocVecEnv(functools.partial(gym.make, "CartPole-v1"), 2, workers=2, start_method={method!r})
+print(" ".join(map(str, vec.worker_pids())), flush=True)
+time.sleep(120)
+"""
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie waiting to be reaped counts as ended)."""
+    try:
+        with open(f"/proc/{pid}/stat") as f:
+            return f.read().rsplit(")", 1)[1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _descendants(pid: int) -> list[int]:
+    kids = {}
+    for d in os.listdir("/proc"):
+        if d.isdigit():
+            try:
+                with open(f"/proc/{d}/stat") as f:
+                    kids.setdefault(int(f.read().rsplit(")", 1)[1].split()[1]), []).append(int(d))
+            except OSError:
+                pass
+    out, todo = [], [pid]
+    while todo:
+        for k in kids.get(todo.pop(), []):
+            out.append(k)
+            todo.append(k)
+    return out
+
+
+def _wait_gone(pids, seconds=10.0):
+    import time
+
+    end = time.monotonic() + seconds
+    while time.monotonic() < end and any(_alive(p) for p in pids):
+        time.sleep(0.1)
+    return [p for p in pids if _alive(p)]
+
+
+def _kill_parent_and_check(proc, pids):
+    import time
+
+    try:
+        assert pids and all(_alive(p) for p in pids)
+        time.sleep(0.5)  # the workers are past their start-up
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(timeout=10)
+        left = _wait_gone(pids)
+        assert not left, f"workers {left} outlived their SIGKILLed parent"
+    finally:
+        for p in pids:
+            if _alive(p):
+                os.kill(p, signal.SIGKILL)
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc")
+@pytest.mark.parametrize("method", ["fork", "spawn", "forkserver"])
+def test_workers_end_when_their_parent_is_killed(method):
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    code = PARENT.format(root=root, method=method)
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    pids = [int(p) for p in proc.stdout.readline().split()]
+    _kill_parent_and_check(proc, pids)
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc")
+def test_a_killed_training_with_env_workers_leaves_no_process(tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "spacerl.cli", "train", "--task", "CartPole-v1", "--algo", "trpo",
+                             "--env-workers", "2", "--num-envs", "2", "--batch-size", "200000", "--updates", "5",
+                             "--no-progress", "--no-tensorboard", "--out", str(tmp_path / "run")],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        pids, end = [], time.monotonic() + 120
+        while len(pids) < 2 and time.monotonic() < end and proc.poll() is None:
+            time.sleep(0.2)
+            pids = _descendants(proc.pid)
+    except BaseException:
+        proc.kill()
+        raise
+    _kill_parent_and_check(proc, pids)

@@ -41,8 +41,15 @@ class WorkerDied(RuntimeError):
     """A worker process ended, stopped answering, or raised a restartable error."""
 
 
-def _worker(conn, env_fn: Callable[[], gym.Env], n: int, restart_on: tuple[str, ...]) -> None:
-    """The loop of one worker process: commands in, results out, over ``conn``."""
+def _worker(conn, env_fn: Callable[[], gym.Env], n: int, restart_on: tuple[str, ...],
+            parent: tuple[int, bool] | None = None) -> None:
+    """The loop of one worker process: commands in, results out, over ``conn``. ``parent``:
+    (the parent's pid, whether it started us from its main thread): the worker ends when the
+    parent dies, however it dies (:func:`spacerl.procs.die_with_parent`)."""
+    if parent is not None:
+        from spacerl.procs import die_with_parent
+
+        die_with_parent(parent[0], pdeathsig=parent[1])
     try:
         vec = SerialVecEnv([env_fn] * n)
         while True:
@@ -114,8 +121,11 @@ HEARTBEAT = 2.0
 class _Worker:
     def __init__(self, ctx, env_fn, copies: np.ndarray, restart_on: tuple[str, ...]):
         self.copies = copies
+        from spacerl.procs import started_from_main_thread
+
         self.conn, child = ctx.Pipe()
-        self.process = ctx.Process(target=_worker, args=(child, env_fn, len(copies), restart_on), daemon=True)
+        parent = (os.getpid(), started_from_main_thread())
+        self.process = ctx.Process(target=_worker, args=(child, env_fn, len(copies), restart_on, parent), daemon=True)
         self.process.start()
         child.close()
 
