@@ -12,8 +12,10 @@ Adding a task means one :data:`TASKS` entry (and its environment under :mod:`spa
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import importlib
+import re
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -92,7 +94,8 @@ class TaskSpec:
             if workers:
                 raise SpaceRLError(f"task {self.name} steps all its copies in one call (a native batched "
                                    "environment); env_workers applies to Gymnasium environments")
-            return _load(self.vec_env)(num_envs, horizon=self.horizon, **kwargs)
+            with self._rejected_kwargs(kwargs):
+                return _load(self.vec_env)(num_envs, horizon=self.horizon, **kwargs)
         if self.factory is not None:
             fn = functools.partial(self.factory, **kwargs) if kwargs else self.factory
         else:
@@ -107,10 +110,53 @@ class TaskSpec:
             if workers:
                 from spacerl.envs.subproc import SubprocVecEnv
 
+                if kwargs:  # bad values fail here, in one line, not in a worker's traceback
+                    with self._rejected_kwargs(kwargs):
+                        fn().close()
                 return SubprocVecEnv(fn, num_envs, workers=workers, restart_on=self.restart_on)
-            return SerialVecEnv([fn] * num_envs)
+            with self._rejected_kwargs(kwargs):
+                return SerialVecEnv([fn] * num_envs)
         except gym.error.Error as exc:
             raise SpaceRLError(f"cannot make environment {self.env_id!r}: {exc}") from None
+
+    @contextlib.contextmanager
+    def _rejected_kwargs(self, kwargs: dict):
+        """Turn the TypeError or ValueError of an environment refusing its keyword arguments
+        (an unknown key, a value of the wrong type or out of range) into one clear line."""
+        try:
+            yield
+        except (TypeError, ValueError) as exc:
+            if not kwargs:
+                raise
+            msg = str(exc).split(" was raised from the environment creator", 1)[0].strip() or type(exc).__name__
+            unexpected = re.search(r"unexpected keyword argument '(\w+)'", msg)
+            if unexpected:
+                known = self.known_kwargs()
+                raise SpaceRLError(f"the environment of task {self.name} takes no argument {unexpected.group(1)!r}"
+                                   + (f"; it takes: {', '.join(known)}" if known else "")) from None
+            given = ", ".join(f"{k}={v!r}" for k, v in kwargs.items())
+            raise SpaceRLError(f"the environment of task {self.name} refused its arguments ({given}): {msg}") from None
+
+    def known_kwargs(self) -> list[str]:
+        """The keyword arguments the task's environment names: those of its Gymnasium class, or
+        for a native batched one those of its task and robot classes (empty if unknown)."""
+        import inspect
+
+        targets = []
+        if self.vec_env is not None:
+            vec = _load(self.vec_env)
+            targets += [getattr(vec, "task_cls", None), getattr(vec, "robots_cls", None)]
+        elif self.env is not None:
+            targets.append(_load(self.env))
+        names: list[str] = []
+        for target in targets:
+            try:
+                params = inspect.signature(target).parameters
+            except (TypeError, ValueError):
+                continue
+            names += [n for n, p in params.items() if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+                      and n not in ("self", "num_envs", "render_mode", "robots_cls") and n not in names]
+        return names
 
     def check_kwargs(self, kwargs: dict) -> None:
         """Refuse keyword arguments the environment's constructor does not take (one clear line,
@@ -141,9 +187,10 @@ class TaskSpec:
         """One Gymnasium environment (with its time limit), for evaluation and videos."""
         if kwargs:
             self.check_kwargs(kwargs)
-        if self.factory is not None:
-            return self.factory(**kwargs)
-        return gym.make(self.env_id, **kwargs)
+        with self._rejected_kwargs(kwargs):
+            if self.factory is not None:
+                return self.factory(**kwargs)
+            return gym.make(self.env_id, **kwargs)
 
 
 #: The tasks this release ships, by Table 1 name.
