@@ -345,3 +345,36 @@ def test_a_killed_training_with_env_workers_leaves_no_process(tmp_path):
         proc.kill()
         raise
     _kill_parent_and_check(proc, pids)
+
+
+SUMO_PARENT = """
+import sys, time
+sys.path.insert(0, {root!r})
+from spacerl.tasks import make_vec_env
+vec = make_vec_env("Grid", 2, sumo={sumo!r})
+vec.reset([1, 2])
+print("ready", flush=True)
+time.sleep(120)
+"""
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc")
+@pytest.mark.parametrize("sumo", ["libsumo", "traci"])
+def test_a_killed_parent_of_sumo_copies_leaves_no_worker_nor_sumo(sumo):
+    import subprocess
+    import sys
+
+    pytest.importorskip(sumo)
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    proc = subprocess.Popen([sys.executable, "-c", SUMO_PARENT.format(root=root, sumo=sumo)], stdout=subprocess.PIPE,
+                            text=True)
+    try:
+        while (line := proc.stdout.readline()) and line.strip() != "ready":  # traci prints "Retrying ..."
+            pass
+        assert line.strip() == "ready"
+    except BaseException:
+        proc.kill()
+        raise
+    pids = _descendants(proc.pid)  # the two workers, and under traci their sumo processes
+    assert len(pids) >= (4 if sumo == "traci" else 2), pids
+    _kill_parent_and_check(proc, pids)
