@@ -15,7 +15,10 @@ covers every case alone:
   ``forkserver``, whose server is the worker's parent, it watches the starting process's pid).
 
 A SUMO process that a worker drives over TraCI (``sumo=traci``) quits by itself when its
-socket closes ("peer shutdown"), i.e. when the worker ends.
+socket closes ("peer shutdown"), i.e. when the worker ends; but one that is still waiting for
+its first connection (the worker died while starting it) would wait for ever. Such a program is
+therefore started through :func:`dying_with_parent`, a small exec wrapper that asks for
+PR_SET_PDEATHSIG in the program itself (the setting survives ``execve``).
 """
 
 from __future__ import annotations
@@ -75,6 +78,28 @@ def die_with_parent(parent_pid: int, pdeathsig: bool = True, poll: float = 0.5) 
         os._exit(1)
     threading.Thread(target=_watch, args=(parent_pid, direct, poll), name="spacerl-parent-watch",
                      daemon=True).start()
+
+
+#: the exec wrapper: ``python -S -c WRAPPER PPID PROGRAM ARGS...`` (no spacerl or site import: fast)
+WRAPPER = (
+    "import ctypes, os, signal, sys\n"
+    "ppid, argv = int(sys.argv[1]), sys.argv[2:]\n"
+    "try:\n"
+    "    ctypes.CDLL(None).prctl(1, int(signal.SIGKILL), 0, 0, 0)\n"
+    "except (OSError, AttributeError):\n"
+    "    pass\n"
+    "if os.getppid() != ppid:\n"
+    "    sys.exit(1)\n"
+    "os.execvp(argv[0], argv)\n"
+)
+
+
+def dying_with_parent(cmd: list[str]) -> list[str]:
+    """``cmd`` (a program and its arguments) wrapped so that the program is killed when the
+    calling process dies (Linux; elsewhere ``cmd`` unchanged)."""
+    if not sys.platform.startswith("linux") or not sys.executable:
+        return list(cmd)
+    return [sys.executable, "-S", "-c", WRAPPER, str(os.getpid()), *cmd]
 
 
 def started_from_main_thread() -> bool:

@@ -378,3 +378,21 @@ def test_a_killed_parent_of_sumo_copies_leaves_no_worker_nor_sumo(sumo):
     pids = _descendants(proc.pid)  # the two workers, and under traci their sumo processes
     assert len(pids) >= (4 if sumo == "traci" else 2), pids
     _kill_parent_and_check(proc, pids)
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc")
+def test_a_program_started_dying_with_parent_ends_with_it():
+    """What keeps a sumo that never got its TraCI connection from outliving a killed worker."""
+    import subprocess
+    import sys
+
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    code = (f"import subprocess, sys, time; sys.path.insert(0, {root!r})\n"
+            "from spacerl.procs import dying_with_parent\n"
+            "p = subprocess.Popen(dying_with_parent(['sleep', '120']))\n"
+            "time.sleep(0.5); print(p.pid, flush=True); time.sleep(120)\n")
+    proc = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    pids = [int(proc.stdout.readline())]
+    with open(f"/proc/{pids[0]}/cmdline") as f:
+        assert f.read().split("\0")[0] == "sleep"  # the wrapper exec'd the program itself
+    _kill_parent_and_check(proc, pids)

@@ -29,3 +29,16 @@ def test_a_bad_value_in_eval_is_one_line(capsys, tmp_path):
     rc, _, err = run(capsys, "eval", tmp_path / "run", "--episodes", "1", "--env-arg", "radius=abc")
     line = one_error(rc, err)
     assert "radius='abc'" in line, line
+
+
+@pytest.mark.parametrize("args, says", [(["gui=maybe"], "gui must be true or false, got 'maybe'"),
+                                        (["gui=true"], "needs a display")])
+def test_sumo_gui_that_cannot_work_is_one_line_at_once(capsys, tmp_path, monkeypatch, args, says):
+    pytest.importorskip("traci")
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    extra = [x for a in args for x in ("--env-arg", a)]
+    rc, _, err = run(capsys, "train", "--task", "Grid", "--algo", "trpo", "--env-arg", "sumo=traci", *extra,
+                     "--updates", "1", *SMALL, "--out", tmp_path / "run")
+    line = one_error(rc, err)
+    assert says in line, line

@@ -82,6 +82,12 @@ class SumoEnv(gym.Env):
             raise SpaceRLError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
         if int(horizon) < 1:
             raise SpaceRLError(f"horizon must be a positive number of steps, got {horizon}")
+        if not isinstance(gui, bool):
+            raise SpaceRLError(f"gui must be true or false, got {gui!r}")
+        if gui and sys.platform.startswith("linux") and not (os.environ.get("DISPLAY") or
+                                                              os.environ.get("WAYLAND_DISPLAY")):
+            raise SpaceRLError("gui=true opens sumo-gui, which needs a display, and none is set (DISPLAY, "
+                               "WAYLAND_DISPLAY); run where there is one, or without gui")
         self.render_mode = render_mode
         self.horizon = int(horizon)
         self.step_length = float(step_length)
@@ -143,7 +149,10 @@ class SumoEnv(gym.Env):
                     self._label = f"spacerl-{os.getpid()}-{next(_labels)}"
                     binary = self._sumo_binary if self.backend == "traci" or self.gui else find_binary("sumo")
                     extra = ["--start", "--quit-on-end"] if self.gui else []
-                    traci.start([binary, *args, *extra], label=self._label)
+                    from spacerl.procs import dying_with_parent
+
+                    # sumo is killed with this process, even before it has connected
+                    traci.start(dying_with_parent([binary, *args, *extra]), label=self._label)
                     self.sim, self._sim_backend = traci.getConnection(self._label), "traci"
             else:
                 self.sim.load(args)
