@@ -168,7 +168,7 @@ def run(args) -> int:
         record = dict(library=lib, task=task, seed=seed, variant=args.variant, budget_steps=steps,
                       updates=total_updates, steps_done=0, updates_done=0, done=False,
                       settings=spacerl_settings(extra) if lib == "spacerl" else sb3_settings(),
-                      versions=versions(), episodes=[], chunks=[],
+                      versions=versions(), episodes=[], chunks=[], patches=list(args.patch),
                       command=" ".join(shlex.quote(a) for a in sys.argv))
         if state_dir.exists():
             import shutil
@@ -176,7 +176,13 @@ def run(args) -> int:
             shutil.rmtree(state_dir)
     state_dir.mkdir(parents=True, exist_ok=True)
     log, counter = record["episodes"], [record["steps_done"]]
+    chunks_run = 0
     while record["updates_done"] < total_updates:
+        if args.chunks and chunks_run >= args.chunks:
+            print(f"{path}: stopped after {chunks_run} chunk(s), {record['updates_done']}/{total_updates} updates; "
+                  "run the same command again to go on", file=sys.stderr)
+            return 0
+        chunks_run += 1
         end = min(total_updates, record["updates_done"] + chunk)
         load = os.getloadavg()
         t0 = time.perf_counter()
@@ -196,6 +202,93 @@ def run(args) -> int:
         print(f"{lib} {task} s{seed}: update {end}/{total_updates}, {counter[0]:,} steps, "
               f"last 10 episodes {np.mean(recent) if recent else float('nan'):.1f}, chunk {wall:.0f} s, "
               f"load {load[0]:.2f}", file=sys.stderr, flush=True)
+    if record["done"] and "final_eval" not in record:
+        _evaluate_into(record, path, state_dir, args.episodes)
+    return 0
+
+
+def _final_actor(lib: str, state_dir: Path):
+    """``act(obs, deterministic, generator)`` of a finished run's final policy."""
+    import torch
+
+    if lib == "spacerl":
+        from spacerl.checkpoint import load_policy
+
+        policy, _ = load_policy(state_dir / "policy.safetensors")
+
+        def act(obs, deterministic, gen):
+            with torch.no_grad():
+                dist = policy.distribution(torch.as_tensor(obs, dtype=torch.float32)[None])
+                return (dist.mode() if deterministic else dist.sample(gen)).numpy()[0]
+        return act
+    from sb3_contrib import TRPO
+
+    model = TRPO.load(state_dir / "model.zip", device="cpu")
+
+    def act(obs, deterministic, gen):
+        return model.predict(obs, deterministic=deterministic)[0]
+    return act
+
+
+def evaluate_policy(task: str, act, episodes: int, seed: int, deterministic: bool) -> list[float]:
+    """Returns of ``episodes`` fresh episodes (reset seeds 10⁶ + 1000·seed + i), actions clipped to the box."""
+    import torch
+
+    env = gym.make(task)
+    low, high = env.action_space.low, env.action_space.high
+    gen = torch.Generator().manual_seed(10**6 + seed)
+    if not deterministic:  # sb3 samples from torch's global generator
+        torch.manual_seed(10**6 + seed)
+    out = []
+    for i in range(episodes):
+        obs, _ = env.reset(seed=10**6 + 1000 * seed + i)
+        total, done = 0.0, False
+        while not done:
+            obs, r, term, trunc, _ = env.step(np.clip(act(obs, deterministic, gen), low, high))
+            total += float(r)
+            done = term or trunc
+        out.append(round(total, 3))
+    env.close()
+    return out
+
+
+def _evaluate_into(record: dict, path: Path, state_dir: Path, episodes: int) -> None:
+    import torch
+
+    torch.set_num_threads(1)
+    load = os.getloadavg()
+    t0 = time.perf_counter()
+    act = _final_actor(record["library"], state_dir)
+    record["final_eval"] = dict(
+        episodes=episodes, load_at_start=[round(x, 2) for x in load],
+        sampled=evaluate_policy(record["task"], act, episodes, record["seed"], False),
+        deterministic=evaluate_policy(record["task"], act, episodes, record["seed"], True))
+    record["final_eval"]["wall_s"] = round(time.perf_counter() - t0, 2)
+    atomic_write(path, record)
+    ev = record["final_eval"]
+    print(f"{record['library']} {record['task']} s{record['seed']}: final policy, {episodes} episodes: sampled "
+          f"{np.mean(ev['sampled']):.1f}, deterministic {np.mean(ev['deterministic']):.1f}", file=sys.stderr)
+
+
+def evaluate_cmd(args) -> int:
+    """Evaluate the final policy of finished runs that have no evaluation yet (``--missing``: all of them)."""
+    out = Path(args.out)
+    state_root = STATE if out.resolve() == OUT else out / "state"
+    if args.missing:
+        paths = sorted((out / "runs").glob("*/*/s*.json"))
+    else:
+        if not (args.lib and args.task and args.seed is not None):
+            raise SystemExit("give --lib, --task and --seed, or --missing")
+        paths = [result_path(args.task, args.lib, args.seed, args.variant, out)]
+    for path in paths:
+        record = json.loads(path.read_text())
+        if not record.get("done") or "final_eval" in record:
+            continue
+        state_dir = state_root / record["task"] / path.parent.name / path.stem
+        if not state_dir.is_dir():
+            print(f"{path}: no final policy in {state_dir}", file=sys.stderr)
+            continue
+        _evaluate_into(record, path, state_dir, args.episodes)
     return 0
 
 
@@ -211,8 +304,73 @@ def versions() -> dict:
     return out
 
 
+#: diagnosis only (``run --patch NAME``): benchmark-side changes of spacerl's internals, to find the
+#: cause of a gap before anything is changed in the library
+PATCHES = {
+    "sb3_init": "initialise as SB3 does: orthogonal hidden layers with gain sqrt(2) in the policy (spacerl: "
+                "5/3, tanh's gain) and orthogonal critics (hidden gain sqrt(2), output 1; spacerl: uniform "
+                "±1/sqrt(fan_in))",
+    "raw_critic": "fit the critic on the raw targets (spacerl standardises them at every fit)",
+}
+
+
+def apply_patches(names: list[str]) -> None:
+    import torch
+    from torch import nn
+
+    import spacerl.trainer as tr
+
+    unknown = sorted(set(names) - set(PATCHES))
+    if unknown:
+        raise SystemExit(f"unknown patch(es) {unknown}; known: {sorted(PATCHES)}")
+    if "sb3_init" in names:
+        make_policy, make_critic = tr.policy_for_spaces, tr.build_critic
+
+        def policy_for_spaces(*a, **k):
+            policy = make_policy(*a, **k)
+            linears = [m for m in policy.modules() if isinstance(m, nn.Linear)]
+            for lin in linears[:-1]:
+                nn.init.orthogonal_(lin.weight, gain=math.sqrt(2))
+            return policy
+
+        def build_critic(*a, **k):
+            critic = make_critic(*a, **k)
+            with torch.no_grad():
+                for i, w in enumerate(critic.weights):
+                    gain = 1.0 if i == len(critic.weights) - 1 else math.sqrt(2)
+                    for h in range(w.shape[0]):
+                        nn.init.orthogonal_(w[h].T, gain=gain)  # weights are (in, out): init as (out, in)
+            return critic
+
+        tr.policy_for_spaces, tr.build_critic = policy_for_spaces, build_critic
+    if "raw_critic" in names:
+        from spacerl.critics import StackedMLPCritic
+
+        def fit_unstandardised(self, obs, targets, optimizer, epochs, minibatch, generator):
+            from spacerl.chunks import as_float_tensor
+
+            self.target_mean.zero_()
+            self.target_std.fill_(1.0)
+            n = obs.shape[0]
+            loss = torch.tensor(float("nan"))
+            for _ in range(epochs):
+                perm = torch.randperm(n, generator=generator)
+                for start in range(0, n, minibatch):
+                    idx = perm[start:start + minibatch]
+                    rows = obs[idx] if isinstance(obs, torch.Tensor) else obs[idx.numpy()]
+                    loss = ((self._normalised(as_float_tensor(rows, targets.device)) - targets[:, idx]) ** 2).mean()
+                    optimizer.zero_grad(set_to_none=True)
+                    (loss * targets.shape[0]).backward()
+                    optimizer.step()
+            return float(loss.detach())
+
+        StackedMLPCritic.fit = fit_unstandardised
+
+
 def _spacerl_chunk(task, seed, record, end, state_dir, log, counter):
     import spacerl
+
+    apply_patches(record.get("patches", []))
 
     def factory():
         return EpisodeRecorder(gym.make(task), log, counter, hide_horizon=True)
@@ -244,6 +402,102 @@ def _sb3_chunk(task, seed, record, end, state_dir, log, counter):
     model.save(tmp)
     os.replace(tmp, model_path)
     env.close()
+
+
+# --- the update rule on the same data ------------------------------------------------------------
+
+
+def step_check(args) -> int:
+    """sb3-contrib's TRPO step and spacerl's on the same batch, from the same policy.
+
+    Trains sb3-contrib's TRPO for ``--updates`` updates; at the last one, copies its actor into
+    a spacerl :class:`~spacerl.policies.GaussianMLPPolicy` and computes spacerl's step on the
+    same observations, actions, old log-probabilities and advantages with spacerl's own pieces
+    (surrogate gradient, Fisher-vector product, :func:`~spacerl.updates.trpo_step`, the line
+    search of :mod:`spacerl.algorithms`). Prints the cosine and norm ratio of the two steps and
+    each step's KL; writes them to ``--json``.
+    """
+    import types
+
+    import torch
+    from sb3_contrib import TRPO
+    from stable_baselines3.common.vec_env import DummyVecEnv
+    from torch.nn.utils import parameters_to_vector, vector_to_parameters
+
+    from spacerl.algorithms import Linearisation, SurrogateChange, Trpo, line_search
+    from spacerl.fisher import flat_grad, make_fisher_vector_product
+    from spacerl.policies import GaussianMLPPolicy
+    from spacerl.updates import trpo_step
+
+    torch.set_num_threads(1)
+    env = DummyVecEnv([lambda: gym.make(args.task)])
+    model = TRPO("MlpPolicy", env, seed=args.seed, device="cpu", verbose=0, **sb3_settings())
+    names = ["mlp_extractor.policy_net.0.weight", "mlp_extractor.policy_net.0.bias",
+             "mlp_extractor.policy_net.2.weight", "mlp_extractor.policy_net.2.bias", "action_net.weight",
+             "action_net.bias", "log_std"]  # spacerl's parameter order
+    captured = {}
+    train = model.train
+
+    def capturing_train():
+        if model._n_updates == args.updates - 1:
+            named = dict(model.policy.named_parameters())
+            buf = model.rollout_buffer
+            captured["before"] = [named[n].detach().clone() for n in names]
+            captured["obs"] = torch.as_tensor(buf.observations.reshape(-1, buf.observations.shape[-1])).float()
+            captured["actions"] = torch.as_tensor(buf.actions.reshape(-1, buf.actions.shape[-1])).float()
+            captured["adv"] = torch.as_tensor(buf.advantages.reshape(-1)).float()
+            train()
+            captured["after"] = [named[n].detach().clone() for n in names]
+        else:
+            train()
+
+    model.train = capturing_train
+    model.learn(total_timesteps=args.updates * SHARED["n_steps"])
+
+    obs_dim, act_dim = captured["obs"].shape[1], captured["actions"].shape[1]
+    policy = GaussianMLPPolicy(obs_dim, act_dim, SHARED["hidden"], "tanh", 0.0)
+    params = list(policy.parameters())
+    with torch.no_grad():
+        for p, v in zip(params, captured["before"]):
+            p.copy_(v)
+    theta0 = parameters_to_vector(params).detach().clone()
+    sb3_step = torch.cat([(a - b).reshape(-1) for a, b in zip(captured["after"], captured["before"])])
+    obs, actions = captured["obs"], captured["actions"]
+    adv = captured["adv"] - captured["adv"].mean()
+    with torch.no_grad():
+        old = policy.distribution(obs)
+        old_logp = old.log_prob(actions)
+
+    def surrogate():
+        return (torch.exp(policy.distribution(obs).log_prob(actions) - old_logp) * adv).mean()
+
+    base = surrogate()
+    g = flat_grad(base, params)
+    F = make_fisher_vector_product(lambda: policy.distribution(obs), params, SHARED["cg_damping"])
+
+    def evaluate(step):
+        with torch.no_grad():
+            vector_to_parameters(theta0 + step, params)
+            new = policy.distribution(obs)
+            change = SurrogateChange(float(surrogate() - base), 0.0, 0.0, float(old.kl(new).mean()))
+            vector_to_parameters(theta0, params)
+        return change
+
+    step, info = trpo_step(g, F, SHARED["target_kl"], cg_iters=SHARED["cg_iters"], cg_tol=1e-12, return_info=True)
+    zero = torch.zeros_like(g)
+    lin = Linearisation(g=g, a=zero, b=0.0, c=zero, d=0.0, F=F, delta=SHARED["target_kl"], update=0, evaluate=evaluate)
+    cfg = types.SimpleNamespace(backtrack_ratio=SHARED["backtrack_ratio"], max_backtracks=SHARED["max_backtracks"])
+    accepted, backtracks = line_search(step, info, lin, Trpo(), cfg, {})
+    cos = float(torch.nn.functional.cosine_similarity(accepted, sb3_step, dim=0))
+    out = dict(task=args.task, seed=args.seed, update=args.updates, cosine=cos,
+               norm_ratio_spacerl_over_sb3=float(accepted.norm() / sb3_step.norm()),
+               kl_spacerl=evaluate(accepted).kl, kl_sb3=evaluate(sb3_step).kl,
+               gain_spacerl=evaluate(accepted).reward, gain_sb3=evaluate(sb3_step).reward,
+               backtracks_spacerl=backtracks, params=int(g.numel()))
+    print(json.dumps(out, indent=1))
+    if args.json:
+        atomic_write(Path(args.json), out)
+    return 0
 
 
 # --- grid, report -------------------------------------------------------------------------------
@@ -381,7 +635,26 @@ def main(argv=None) -> int:
     r.add_argument("--chunk", type=int, default=102_400, help="steps between saves of the curve and checkpoint")
     r.add_argument("--variant", help="a name for a spacerl run with other settings (with --set)")
     r.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="a spacerl TrainConfig field")
+    r.add_argument("--patch", action="append", default=[], choices=sorted(PATCHES),
+                   help="diagnosis: a benchmark-side change of spacerl (with --variant): "
+                        + "; ".join(f"{k}: {v}" for k, v in PATCHES.items()))
     r.add_argument("--out", default=str(OUT))
+    r.add_argument("--episodes", type=int, default=10, help="episodes of the final policy's evaluation")
+    r.add_argument("--chunks", type=int, help="stop after this many chunks (a long run as several short calls, so "
+                                              "that a machine's job slots can go to others in between)")
+    e = sub.add_parser("evaluate", help="evaluate a finished run's final policy (sampled and mean actions)")
+    e.add_argument("--missing", action="store_true", help="every finished run without an evaluation")
+    e.add_argument("--lib", choices=LIBS)
+    e.add_argument("--task")
+    e.add_argument("--seed", type=int)
+    e.add_argument("--variant")
+    e.add_argument("--episodes", type=int, default=10)
+    e.add_argument("--out", default=str(OUT))
+    sc = sub.add_parser("step-check", help="sb3-contrib's TRPO step and spacerl's on the same batch")
+    sc.add_argument("--task", default="HalfCheetah-v5")
+    sc.add_argument("--seed", type=int, default=0)
+    sc.add_argument("--updates", type=int, default=20, help="compare at this sb3 update")
+    sc.add_argument("--json")
     t = sub.add_parser("todo", help="the commands of the grid's unfinished runs")
     t.add_argument("tasks", nargs="*")
     rep = sub.add_parser("report", help="figure, table and summary of the finished runs")
@@ -389,7 +662,8 @@ def main(argv=None) -> int:
     rep.add_argument("--figure")
     rep.add_argument("--variants", nargs="*", help="the variants to include (default: all)")
     args = p.parse_args(argv)
-    return {"run": run, "todo": todo, "report": report}[args.cmd](args)
+    return {"run": run, "evaluate": evaluate_cmd, "step-check": step_check, "todo": todo,
+            "report": report}[args.cmd](args)
 
 
 if __name__ == "__main__":
