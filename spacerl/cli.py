@@ -204,6 +204,11 @@ def build_parser() -> argparse.ArgumentParser:
 # --- commands ----------------------------------------------------------------------------------
 
 
+def _n(count, word: str) -> str:
+    """``1 episode``, ``2 episodes``."""
+    return f"{count} {word}{'' if count == 1 else 's'}"
+
+
 def _baselines(values) -> list[str] | None:
     if values is None:
         return None
@@ -412,7 +417,7 @@ def cmd_baseline(args) -> int:
                           eval_episodes=args.eval_episodes, progress=not args.no_progress,
                           run_dir=args.run_dir)
     print(f"wrote {args.out}: {info['kind']} baseline for {info['task']}, J_R {info['J_R']:.4g} ± {info['J_R_std']:.3g}, "
-          f"J_C {info['J_C']:.4g} ± {info['J_C_std']:.3g} over {info['eval_episodes']} episodes (h_C = {info['h_c']})")
+          f"J_C {info['J_C']:.4g} ± {info['J_C_std']:.3g} over {_n(info['eval_episodes'], 'episode')} (h_C = {info['h_c']})")
     return 0
 
 
@@ -468,7 +473,7 @@ def cmd_demo(args) -> int:
         if not args.scale > 0:
             raise SpaceRLError(f"--scale must be positive, got {args.scale}")
         res = record_human(args.out, task=args.task, seed=args.seed, fps=args.fps, scale=args.scale)
-        print(f"wrote {args.out}: {res['steps']} steps in {res['episodes']} episodes (human)")
+        print(f"wrote {args.out}: {_n(res['steps'], 'step')} in {_n(res['episodes'], 'episode')} (human)")
         return 0
     import numpy as np
 
@@ -478,7 +483,7 @@ def cmd_demo(args) -> int:
     eps = res["episodes"]
     ret, cost = np.array([e["return"] for e in eps]), np.array([e["cost"] for e in eps])
     tiles = np.mean([e["tiles"] / e["of"] for e in eps])
-    print(f"wrote {args.out}: {res['steps']} steps in {len(eps)} episodes (scripted): return {ret.mean():.4g} ± "
+    print(f"wrote {args.out}: {_n(res['steps'], 'step')} in {_n(len(eps), 'episode')} (scripted): return {ret.mean():.4g} ± "
           f"{ret.std():.3g}, cost {cost.mean():.4g} ± {cost.std():.3g}, {100 * tiles:.0f} % of the tiles visited")
     return 0
 
@@ -548,7 +553,7 @@ def cmd_eval(args) -> int:
     preset = TABLE1.get(task_name(task))
     res = evaluate(policy, env_source, args.episodes, seed=args.seed, gamma=preset.gamma if preset else 1.0,
                    deterministic=args.deterministic, env_kwargs=env_kwargs).summary()
-    print(f"{args.run} on {task}, {res['episodes']} episodes{' (mean action)' if args.deterministic else ''}: "
+    print(f"{args.run} on {task}, {_n(res['episodes'], 'episode')}{' (mean action)' if args.deterministic else ''}: "
           f"return {res['return'][0]:.4g} ± {res['return'][1]:.3g} | discounted {res['return_discounted'][0]:.4g} | "
           f"cost {res['cost'][0]:.4g} ± {res['cost'][1]:.3g} | length {res['length'][0]:.4g}")
     if args.video:

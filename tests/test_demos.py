@@ -134,6 +134,28 @@ def test_recorder_headless_with_synthetic_keys(tmp_path, monkeypatch):
     assert d.transitions().tolist() == [0, 1, 2, 4, 5]
 
 
+@pytest.mark.parametrize("env", [{"SDL_VIDEODRIVER": "dummy", "DISPLAY": ":0"}, {}])
+def test_demo_record_without_a_display_is_one_error_line(tmp_path, monkeypatch, capsys, env):
+    """Issue 25 item 3: it showed no window and recorded idle driving until interrupted."""
+    for name in ("SDL_VIDEODRIVER", "DISPLAY", "WAYLAND_DISPLAY"):
+        monkeypatch.delenv(name, raising=False)
+    for name, value in env.items():
+        monkeypatch.setenv(name, value)
+    rc, out, err = run(capsys, "demo", "record", "--out", tmp_path / "h")
+    line = one_error(rc, err)
+    assert "window" in line and "demo script" in line and not (tmp_path / "h").exists(), line
+
+
+def test_display_problem_reads_the_environment():
+    from spacerl.demos.recorder import display_problem
+
+    assert display_problem({"DISPLAY": ":1"}, "linux") is None
+    assert display_problem({"WAYLAND_DISPLAY": "wayland-0"}, "linux") is None
+    assert "DISPLAY" in display_problem({}, "linux")
+    assert display_problem({}, "darwin") is None and display_problem({}, "win32") is None
+    assert "dummy" in display_problem({"SDL_VIDEODRIVER": "dummy", "DISPLAY": ":1"}, "linux")
+
+
 # --- the scripted driver ------------------------------------------------------------------------------
 
 

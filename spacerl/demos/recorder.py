@@ -63,6 +63,26 @@ class PygameKeys:
         return state
 
 
+#: SDL video drivers that draw nowhere a person could see
+HEADLESS_DRIVERS = ("dummy", "offscreen")
+
+
+def display_problem(environ=None, platform: str | None = None) -> str | None:
+    """Why no window can be shown to a person here, or ``None`` when one can (as far as the
+    environment tells: SDL's driver choice, and on Linux DISPLAY / WAYLAND_DISPLAY)."""
+    import sys
+
+    environ = os.environ if environ is None else environ
+    platform = sys.platform if platform is None else platform
+    driver = environ.get("SDL_VIDEODRIVER", "").strip().lower()
+    if driver in HEADLESS_DRIVERS:
+        return f"SDL_VIDEODRIVER={driver} shows no window"
+    if platform.startswith(("linux", "freebsd", "openbsd", "netbsd")) and driver not in ("kmsdrm", "directfb", "fbcon"):
+        if not (environ.get("DISPLAY") or environ.get("WAYLAND_DISPLAY")):
+            return "no display is set (DISPLAY and WAYLAND_DISPLAY are empty)"
+    return None
+
+
 def record_human(out, task: str = "CarRacing", seed: int | None = None, fps: int = 50, keys=None,
                  env_kwargs: dict | None = None, chunk_steps: int = 1000, max_steps: int | None = None,
                  scale: float = 1.0, report: Callable[[str], None] | None = print) -> dict:
@@ -72,6 +92,13 @@ def record_human(out, task: str = "CarRacing", seed: int | None = None, fps: int
     the manifest). ``fps``: frames per second (0: as fast as possible). ``keys``: an object with
     ``poll() → KeyState`` (default :class:`PygameKeys`). ``max_steps``: stop after so many steps.
     """
+    from spacerl.errors import SpaceRLError
+
+    if keys is None:  # a person at the keys needs a window to see
+        why = display_problem()
+        if why:
+            raise SpaceRLError(f"demo record drives in a window, and {why}; run it on a desktop (or with X "
+                               "forwarding), or record a scripted driver with 'spacerl demo script'")
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     import pygame
 
@@ -89,6 +116,10 @@ def record_human(out, task: str = "CarRacing", seed: int | None = None, fps: int
         frame = env.render()
         size = (int(frame.shape[1] * scale), int(frame.shape[0] * scale))
         screen = pygame.display.set_mode(size)
+        if keys is None and pygame.display.get_driver() in HEADLESS_DRIVERS:
+            raise SpaceRLError(f"demo record drives in a window, and SDL opened none (video driver "
+                               f"{pygame.display.get_driver()}); run it on a desktop, or record a scripted "
+                               "driver with 'spacerl demo script'")
         pygame.display.set_caption("spacerl demo record: arrows drive, Enter restarts, Esc ends")
         keys = keys or PygameKeys()
         clock = pygame.time.Clock()
