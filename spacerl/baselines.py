@@ -126,7 +126,9 @@ def baseline_path(spec: str, task: str | None) -> Path:
                 raise SpaceRLError(f"no builtin demo baseline ships for task {task} (it ships for "
                                    f"{', '.join(shipped_tasks(kind)) or 'no task'}); learn one from demonstrations "
                                    "with 'spacerl baseline from-demos DIR --algo ddpg --updates N --out FILE'")
-            raise SpaceRLError(f"no builtin {kind} baseline ships for task {task}; train one with "
+            shipped = [f"builtin:{k}" for k in BUILTIN_KINDS if builtin_path(task, k).is_file()]
+            use = f"use --baseline {shipped[0]} (shipped for {task}: {', '.join(shipped)}), or " if shipped else ""
+            raise SpaceRLError(f"no builtin {kind} baseline ships for task {task}; {use}train one with "
                                f"'spacerl baseline train --task {task} --kind {kind} --out FILE'")
         return path
     path = Path(spec)

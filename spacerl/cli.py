@@ -190,8 +190,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--batch-size", type=positive_int, default=50_000, help="samples per update (default 50,000)")
     p.add_argument("--updates", type=positive_int, default=5,
                    help="updates to run; the first is left out of the means (default 5)")
-    p.add_argument("--baseline", default="builtin:cost",
-                   help="baseline of the algorithms that need one (default builtin:cost)")
+    p.add_argument("--baseline",
+                   help="baseline of the algorithms that need one (default: the task's figure baseline, "
+                        "builtin:cost, or builtin:demo on CarRacing)")
     p.add_argument("--out", help="append the result as a markdown table row to this file (a new file gets the "
                                  "table's header)")
 
@@ -574,7 +575,12 @@ def cmd_bench(args) -> int:
 
     if args.out:
         check_output(args.out, "benchmark table", is_dir=False)
-    run_benchmark(args.task, args.algo, args.batch_size, args.updates, args.baseline, args.out)
+    baseline = args.baseline
+    if baseline is None and args.algo in NEEDS_BASELINE:
+        from spacerl.tasks import get_task
+
+        baseline = get_task(args.task).figure_baseline  # builtin:cost, builtin:demo on CarRacing
+    run_benchmark(args.task, args.algo, args.batch_size, args.updates, baseline, args.out)
     return 0
 
 

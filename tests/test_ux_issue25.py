@@ -10,3 +10,26 @@ def test_one_episode_is_singular(capsys, tmp_path):
     rc, out, err = run(capsys, "eval", tmp_path / "run", "--episodes", "1")
     assert rc == 0, err
     assert ", 1 episode:" in out and "1 episodes" not in out, out
+
+
+def test_bench_takes_the_tasks_own_baseline_by_default(capsys, monkeypatch):
+    """Item 6: bench --task CarRacing failed on builtin:cost, which does not ship for car-racing."""
+    import spacerl.bench
+
+    seen = []
+    monkeypatch.setattr(spacerl.bench, "run_benchmark", lambda task, algo, bs, up, baseline, out: seen.append(
+        (task, algo, baseline)))
+    for task, algo in (("CarRacing", "space"), ("PointCircle", "space"), ("CarRacing", "trpo")):
+        rc, _, err = run(capsys, "bench", "--task", task, "--algo", algo)
+        assert rc == 0, err
+    rc, _, err = run(capsys, "bench", "--task", "CarRacing", "--baseline", "builtin:demo")
+    assert seen == [("CarRacing", "space", "builtin:demo"), ("PointCircle", "space", "builtin:cost"),
+                    ("CarRacing", "trpo", None), ("CarRacing", "space", "builtin:demo")]
+
+
+def test_a_builtin_kind_that_does_not_ship_names_the_ones_that_do(capsys, tmp_path):
+    from tests.cli_helpers import one_error
+
+    rc, _, err = run(capsys, "train", "--task", "CarRacing", "--baseline", "builtin:cost", "--out", tmp_path / "r")
+    line = one_error(rc, err)
+    assert "use --baseline builtin:demo" in line, line
