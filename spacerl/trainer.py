@@ -26,6 +26,7 @@ after a crash produces exactly the rows an uninterrupted run would.
 
 from __future__ import annotations
 
+import os
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -66,6 +67,113 @@ TIMING_COLUMNS = ("sample_seconds", "train_seconds", "update_seconds")
 __all__ = ["Trainer", "Evaluation", "EpisodeStats", "COLUMNS", "TIMING_COLUMNS", "CHECKPOINT", "POLICY_FILE"]
 
 
+#: Environment variables that set torch's (OpenMP's, MKL's) thread count; when one is set, the
+#: default thread policy leaves torch's count as it is.
+THREAD_ENV_VARS = ("OMP_NUM_THREADS", "MKL_NUM_THREADS")
+
+
+def usable_cores() -> int:
+    """The CPUs this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def _busy_jiffies(cpus) -> int | None:
+    """Time spent running processes (user + nice + system, in clock ticks) on ``cpus``, from
+    /proc/stat; ``None`` where there is no /proc/stat. (Interrupt time is left out: it belongs
+    to no job that a thread of ours would compete with.)"""
+    try:
+        with open("/proc/stat") as f:
+            lines = f.read().splitlines()
+    except OSError:
+        return None
+    total = 0
+    for line in lines:
+        name, *vals = line.split()
+        if name.startswith("cpu") and name[3:].isdigit() and int(name[3:]) in cpus:
+            v = [int(x) for x in vals[:8]] + [0] * 8
+            total += v[0] + v[1] + v[2]
+    return total
+
+
+class ThreadPolicy:
+    """How many torch threads an update's training phase uses (sampling always uses one).
+
+    * ``requested`` (the ``torch_threads`` setting, ``--set torch_threads=N``): that many, always;
+    * else, when ``OMP_NUM_THREADS`` or ``MKL_NUM_THREADS`` is set: torch's own count (which
+      follows them), always;
+    * else (the default) a measured rule: the cores that the rest of the machine left free
+      during the last training phase, at least 1. Starts at 1; after each training phase the
+      machine's busy CPU time (/proc/stat) less this process's own gives the other jobs' load,
+      and the next phase uses ``round(cores − load)`` threads. A run alone on an idle
+      machine so uses every core (as torch's default does), two runs sharing a 2-core machine
+      one each: torch's OpenMP threads on busy cores wait for each other and make an update
+      15–60× slower (docs/benchmarks.md, "Thread policy"). Results do not depend on the count.
+
+    Where /proc/stat cannot be read the default is one thread.
+    """
+
+    #: shortest window (seconds, summed over training phases) that the load is measured on
+    MIN_WINDOW = 0.3
+
+    def __init__(self, requested: int | None = None):
+        self.cores = usable_cores()
+        self.adaptive = False
+        if requested:
+            self.threads = int(requested)
+        elif any(os.environ.get(v, "").strip() for v in THREAD_ENV_VARS):
+            self.threads = torch.get_num_threads()
+        else:
+            self.threads = 1
+            try:
+                self._cpus = os.sched_getaffinity(0)
+            except (AttributeError, OSError):
+                self._cpus = set(range(self.cores))
+            self.adaptive = self.cores > 1 and _busy_jiffies(self._cpus) is not None
+        self._ticks = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+        self._window = None
+        self._wall = self._cpu = self._busy = 0.0
+        self.last_load: float | None = None  # the others' load (cores) of the last measurement
+        self._before = torch.get_num_threads()
+        self.apply()
+
+    def restore(self) -> None:
+        """Give torch back the thread count it had before (the run ended)."""
+        if torch.get_num_threads() != self._before:
+            torch.set_num_threads(self._before)
+
+    def apply(self) -> int:
+        if torch.get_num_threads() != self.threads:
+            torch.set_num_threads(self.threads)
+        return self.threads
+
+    def begin(self) -> None:
+        """A training phase starts: use the chosen count, start measuring."""
+        self.apply()
+        if self.adaptive:
+            self._window = (time.perf_counter(), time.process_time(), _busy_jiffies(self._cpus))
+
+    def end(self) -> None:
+        """A training phase ended: measure the others' load, choose the next phase's count."""
+        if not self.adaptive or self._window is None:
+            return
+        wall0, cpu0, busy0 = self._window
+        busy = _busy_jiffies(self._cpus)
+        self._window = None
+        if busy is None or busy0 is None:
+            return
+        self._wall += time.perf_counter() - wall0
+        self._cpu += time.process_time() - cpu0
+        self._busy += (busy - busy0) / self._ticks
+        if self._wall < self.MIN_WINDOW:
+            return
+        self.last_load = load = max(0.0, (self._busy - self._cpu) / self._wall)
+        self.threads = max(1, min(self.cores, int(self.cores - load + 0.5)))
+        self._wall = self._cpu = self._busy = 0.0
+
+
 @dataclass
 class Evaluation:
     """What step 2 of an update knows about π^k on its batch (flat arrays, row t·N + i)."""
@@ -87,8 +195,7 @@ class Trainer:
                  max_envs: int | None = None):
         self.cfg = cfg = config
         self.run_dir = Path(run_dir)
-        if cfg.torch_threads:
-            torch.set_num_threads(cfg.torch_threads)
+        self.threads = ThreadPolicy(cfg.torch_threads)
         self.device = torch.device(cfg.device)
         if self.device.type == "cuda" and not torch.cuda.is_available():
             raise SpaceRLError(f"device {cfg.device!r} asked for, but torch sees no CUDA device; use --set device=cpu")
@@ -139,6 +246,7 @@ class Trainer:
     def close(self) -> None:
         self.logger.close()
         self.env.close()
+        self.threads.restore()
 
     # ------------------------------------------------------------------------------------
     def learn(self, total_updates: int, progress: bool = True, on_update: Callable[[dict], None] | None = None):
@@ -157,9 +265,9 @@ class Trainer:
                 self.logger.log(row)
                 if self.state["update"] % self.cfg.checkpoint_every == 0 or self.state["update"] == total_updates:
                     self.save()
-                bar.update(1)
                 bar.set_postfix(J_R=f"{row['return_discounted']:.3g}", J_C=f"{row['cost']:.3g}",
                                 J_D=f"{row['divergence']:.3g}", refresh=False)
+                bar.update(1)  # draws the bar with this update's values
                 if on_update is not None:
                     on_update(row)
         finally:
@@ -183,6 +291,7 @@ class Trainer:
         """One update k → k+1; returns its progress row."""
         k = self.state["update"]
         batch = self.collect(k)
+        self.threads.begin()
         t0 = time.perf_counter()
         ev = self.evaluate(batch)
         lin = self.linearise(batch, ev, k)
@@ -192,6 +301,7 @@ class Trainer:
                                       self.cfg.critic_minibatch, batch_generator(self.cfg.seed, k, 2))
         row = self._bookkeeping(batch, ev, info, backtracks, kl, entropy, critic_loss)
         train_seconds = time.perf_counter() - t0
+        self.threads.end()
         row.update(sample_seconds=batch.seconds, train_seconds=train_seconds,
                    update_seconds=batch.seconds + train_seconds)
         return row

@@ -33,3 +33,20 @@ def test_a_builtin_kind_that_does_not_ship_names_the_ones_that_do(capsys, tmp_pa
     rc, _, err = run(capsys, "train", "--task", "CarRacing", "--baseline", "builtin:cost", "--out", tmp_path / "r")
     line = one_error(rc, err)
     assert "use --baseline builtin:demo" in line, line
+
+
+def test_the_progress_bar_shows_the_update_it_counts(capsys, tmp_path):
+    """Item 10: the bar's J values lagged one update behind its count."""
+    import csv
+    import re
+
+    rc, out, err = run(capsys, "train", "--task", "PointCircle", "--algo", "trpo", "--updates", "2",
+                       "--batch-size", "1000", "--out", tmp_path / "run")
+    assert rc == 0, err
+    with open(tmp_path / "run" / "progress.csv") as f:
+        rows = list(csv.DictReader(f))
+    lines = err.replace("\r", "\n").strip().splitlines()
+    for k in (1, 2):
+        bar = [ln for ln in lines if f" {k}/2 " in ln][0]  # as first drawn at that count
+        j_r = re.search(r"J_R=([-\d.e+]+)", bar).group(1)
+        assert j_r == f"{float(rows[k - 1]['return_discounted']):.3g}", (k, bar)
