@@ -141,6 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--eval-episodes", type=non_negative_int, default=0,
                    help="fresh episodes that measure its J_R and J_C, recorded in the file (default 0: none)")
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
+    b.add_argument("--skip-damaged-chunks", action="store_true",
+                   help="leave out chunks that are damaged or missing (one warning each) instead of stopping")
 
     p = sub.add_parser("demo", help="record demonstrations (car-racing): a person at the keys, or a scripted driver")
     dsub = p.add_subparsers(dest="demo_command", required=True, parser_class=OneLineErrorParser)
@@ -449,7 +451,8 @@ def _baseline_from_demos(args) -> int:
     check_output(args.out, "baseline file", is_dir=False)
     info = train_from_demos(args.demos, args.algo, args.updates, args.out, seed=args.seed, batch_size=args.batch_size,
                             std=args.std, eval_episodes=args.eval_episodes, progress=not args.no_progress,
-                            bc_weight=args.bc_weight, command=_command(args.argv))
+                            bc_weight=args.bc_weight, command=_command(args.argv),
+                            skip_damaged=args.skip_damaged_chunks)
     line = (f"wrote {args.out}: {args.algo} baseline for {info['task']} from {info['demo_steps']} "
             f"{info['demo_source']} steps ({info['updates']} updates, {info['train_seconds']:.0f} s)")
     if "J_R" in info:
@@ -483,8 +486,10 @@ def cmd_demo(args) -> int:
     res = record_scripted(args.out, args.episodes, seed=args.seed, task=args.task, progress=not args.no_progress)
     eps = res["episodes"]
     ret, cost = np.array([e["return"] for e in eps]), np.array([e["cost"] for e in eps])
+    disc = np.array([e["return_discounted"] for e in eps])
     tiles = np.mean([e["tiles"] / e["of"] for e in eps])
-    print(f"wrote {args.out}: {_n(res['steps'], 'step')} in {_n(len(eps), 'episode')} (scripted): return {ret.mean():.4g} ± "
+    print(f"wrote {args.out}: {_n(res['steps'], 'step')} in {_n(len(eps), 'episode')} (scripted): J_R "
+          f"{disc.mean():.4g} ± {disc.std():.3g} (discounted), return {ret.mean():.4g} ± "
           f"{ret.std():.3g}, cost {cost.mean():.4g} ± {cost.std():.3g}, {100 * tiles:.0f} % of the tiles visited")
     return 0
 

@@ -296,3 +296,64 @@ def test_space_trains_on_car_racing_with_builtin_demo(tmp_path, capsys):
     assert rc == 0, err
     rows = read_csv(tmp_path / "r" / "progress.csv")
     assert len(rows) == 1 and float(rows[0]["divergence"]) > 0 and np.isfinite(float(rows[0]["return"]))
+
+
+# --- missing and damaged chunks (issue 25 item 8) ------------------------------------------------
+
+
+def test_a_missing_chunk_is_an_error_naming_it_even_the_last(tmp_path):
+    _write(tmp_path / "d", [[(i, 6) for i in range(7)]]).close()  # chunks 0-2 of 3, 3, 1 steps
+    (tmp_path / "d" / "chunk-000002.npz").unlink()
+    with pytest.raises(SpaceRLError, match=r"chunk-000002.npz is missing .*3 chunks of 7 steps.*--skip-damaged-chunks"):
+        load_demos(tmp_path / "d")
+    (tmp_path / "d" / "chunk-000001.npz").rename(tmp_path / "chunk-000001.npz")
+    with pytest.raises(SpaceRLError, match=r"2 chunks of .* are missing \(chunk-000001.npz, chunk-000002.npz\)"):
+        load_demos(tmp_path / "d")
+
+
+def test_a_gap_is_found_without_the_manifests_count(tmp_path):
+    _write(tmp_path / "d", [[(i, 6) for i in range(7)]]).close()
+    m = json.loads((tmp_path / "d" / MANIFEST).read_text())
+    del m["chunks"], m["steps"]  # a directory written before the manifest counted its chunks
+    (tmp_path / "d" / MANIFEST).write_text(json.dumps(m))
+    (tmp_path / "d" / "chunk-000001.npz").unlink()
+    with pytest.raises(SpaceRLError, match="chunk-000001.npz is missing"):
+        load_demos(tmp_path / "d")
+
+
+def test_damaged_and_missing_chunks_can_be_skipped_with_a_warning_each(tmp_path):
+    _write(tmp_path / "d", [[(i, 6) for i in range(7)]]).close()
+    f = tmp_path / "d" / "chunk-000001.npz"
+    f.write_bytes(f.read_bytes()[:200])  # truncated
+    with pytest.raises(SpaceRLError, match="chunk-000001.npz is damaged.*to go on without it, pass --skip-damaged-chunks"):
+        load_demos(tmp_path / "d")
+    (tmp_path / "d" / "chunk-000000.npz").unlink()
+    said = []
+    d = load_demos(tmp_path / "d", skip_damaged=True, report=said.append)
+    assert len(d) == 1 and d.obs[:, 0, 0, 0].tolist() == [6]  # chunk 2 only
+    assert len(said) == 2 and "chunk-000000.npz is missing" in said[0] and "chunk-000001.npz is damaged" in said[1]
+    assert d.transitions().tolist() == [0] and d.terminated.tolist() == [True]  # the episode's last step
+
+
+def test_from_demos_says_how_to_skip_and_skips(tmp_path, capsys):
+    _write(tmp_path / "d", [[(i, 6) for i in range(7)]]).close()
+    (tmp_path / "d" / "chunk-000002.npz").unlink()
+    rc, _, err = run(capsys, "baseline", "from-demos", tmp_path / "d", "--algo", "bc", "--updates", "1",
+                     "--out", tmp_path / "p.safetensors", "--no-progress")
+    line = one_error(rc, err)
+    assert "chunk-000002.npz is missing" in line and "--skip-damaged-chunks" in line, line
+    rc, out, err = run(capsys, "baseline", "from-demos", tmp_path / "d", "--algo", "bc", "--updates", "1",
+                       "--out", tmp_path / "p.safetensors", "--no-progress", "--skip-damaged-chunks")
+    assert rc == 0, err
+    assert "warning: " in err and "chunk-000002.npz is missing" in err and "from 6 " in out, (out, err)
+
+
+def test_the_bc_bar_ends_on_the_losses_the_file_records(tmp_path, capsys):
+    """Item 10: the bar showed the first update's loss for all of them."""
+    from spacerl.demos.offline import fit_bc
+
+    _write(tmp_path / "d", [[(i * 20, i % 12) for i in range(9)]]).close()
+    _, stats = fit_bc(load_demos(tmp_path / "d"), 3, 4, 0, 0.05, progress=True)
+    err = capsys.readouterr().err.replace("\r", "\n")
+    final = [ln for ln in err.splitlines() if "3/3" in ln][-1]
+    assert f"loss={stats['bc_loss_start']:.4f} → {stats['bc_loss_end']:.4f}" in final, final

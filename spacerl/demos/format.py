@@ -5,8 +5,9 @@ A demonstration directory holds
 * ``demos.json`` — the manifest: ``format`` (``"spacerl-demos/1"``), ``task``, ``source``
   (``"human"`` or ``"scripted"``), ``env_kwargs``, ``obs_shape``, ``actions`` (the 12
   combinations (steer, gas, brake), so an index means the same thing forever), ``chunk_steps``,
-  ``episodes`` (one ``{"episode": k, "seed": s}`` per episode, written when it starts), and free
-  ``extra`` data (the driver's settings, the horizon);
+  ``episodes`` (one ``{"episode": k, "seed": s}`` per episode, written when it starts),
+  ``chunks`` and ``steps`` (the chunks and steps written so far: a reader can tell that a chunk
+  is missing), and free ``extra`` data (the driver's settings, the horizon);
 * ``chunk-000000.npz``, ``chunk-000001.npz``, … — consecutive steps, each a compressed
   ``.npz`` (a zip of ``.npy`` arrays, ``numpy.savez_compressed``) with one row per step:
 
@@ -25,7 +26,10 @@ Every file is written atomically (a temporary file, then :func:`os.replace`, :mo
 so a crash loses at most the chunk being filled; temporary files (``.chunk-*.tmp``) are ignored
 by the reader. An episode cut short (a restart, the end of a recording, a crash) simply stops:
 its last row has ``done`` false and no transition leaves it. Reading uses ``allow_pickle=False``
-and checks every array's dtype and shape: a damaged file is a :class:`SpaceRLError` naming it.
+and checks every array's dtype and shape: a damaged file is a :class:`SpaceRLError` naming it,
+and so is a missing chunk (a gap in the numbers, or fewer chunks than the manifest counts).
+``load_demos(..., skip_damaged=True)`` (``--skip-damaged-chunks``) goes on without them, with one
+warning line each.
 """
 
 from __future__ import annotations
@@ -121,6 +125,9 @@ class DemoWriter:
         atomic_write_bytes(self.dir / chunk_name(self._chunk), buf.getvalue())
         self._chunk += 1
         self._rows = {k: [] for k in COLUMNS}
+        # the chunks written so far: a reader can tell a missing chunk, the last one included
+        self.manifest["chunks"], self.manifest["steps"] = self._chunk, self.steps
+        atomic_write_json(self.dir / MANIFEST, self.manifest)
 
     def close(self) -> None:
         self.flush()
@@ -235,12 +242,36 @@ def _read_chunk(f: Path, obs_shape: tuple[int, ...]) -> dict[str, np.ndarray]:
     return arrays
 
 
-def load_demos(path, *dirs) -> Demos:
+def skip_hint(n: int = 1, move: bool = True) -> str:
+    """What a damaged or missing chunk's error says to go on without it (``n``: how many;
+    ``move``: the file is there and can be moved away)."""
+    it = "it" if n == 1 else "them"
+    return (f"to go on without {it}, pass --skip-damaged-chunks (load_demos(..., skip_damaged=True))"
+            + (f", or move {it} out of the directory" if move else ""))
+
+
+def _missing_chunks(d: Path, files: list[Path], manifest: dict) -> list[str]:
+    """Names of the chunks that should be in ``d`` and are not (gaps, and missing last ones)."""
+    have = {int(CHUNK_RE.match(f.name).group(1)) for f in files}
+    count = manifest.get("chunks")
+    expected = count if isinstance(count, int) and not isinstance(count, bool) and count >= 0 else 0
+    expected = max(expected, max(have, default=-1) + 1)
+    return [chunk_name(k) for k in range(expected) if k not in have]
+
+
+def load_demos(path, *dirs, skip_damaged: bool = False, report=None) -> Demos:
     """Read one or more demonstration directories (same task and observation shape) into memory.
 
-    Missing, empty or damaged demonstrations are :class:`SpaceRLError`\\ s naming the file.
-    Episode numbers of later directories are shifted so that they stay distinct.
+    Missing, empty or damaged demonstrations are :class:`SpaceRLError`\\ s naming the file; a
+    missing chunk too. ``skip_damaged``: leave damaged and missing chunks out instead, one
+    warning each through ``report`` (default: stderr). Episode numbers of later directories are
+    shifted so that they stay distinct.
     """
+    import sys
+
+    if report is None:
+        def report(line):
+            print(line, file=sys.stderr, flush=True)
     manifests, parts = [], []
     offset = 0
     for d in (path, *dirs):
@@ -249,13 +280,32 @@ def load_demos(path, *dirs) -> Demos:
             raise SpaceRLError(f"{d}: task {m['task']} {m['obs_shape']} differs from {manifests[0]['task']} "
                                f"{manifests[0]['obs_shape']} of {path}")
         files = chunk_files(d)
+        missing = _missing_chunks(Path(d), files, m)
+        if missing:
+            what = (f"{Path(d) / missing[0]} is missing" if len(missing) == 1 else
+                    f"{len(missing)} chunks of {d} are missing ({', '.join(missing)})")
+            steps = f" of {m['steps']:,} steps" if isinstance(m.get("steps"), int) else ""
+            if not skip_damaged:
+                raise SpaceRLError(f"{what} (the manifest counts {max(m.get('chunks') or 0, len(files) + len(missing))} "
+                                   f"chunks{steps}); {skip_hint(len(missing), move=False)}")
+            report(f"warning: {what}; going on without {'them' if len(missing) > 1 else 'it'}")
         if not files:
             raise SpaceRLError(f"{d} holds no recorded steps (no chunk-*.npz)")
         shape = tuple(m["obs_shape"])
+        used = 0
         for f in files:
-            a = _read_chunk(f, shape)
+            try:
+                a = _read_chunk(f, shape)
+            except SpaceRLError as exc:
+                if not skip_damaged:
+                    raise SpaceRLError(f"{exc}; {skip_hint()}") from None
+                report(f"warning: {exc}; skipped")
+                continue
             a["episode"] = a["episode"] + offset
             parts.append(a)
+            used += 1
+        if not used:
+            raise SpaceRLError(f"{d}: none of its chunks can be read")
         offset = int(max(p["episode"].max(initial=-1) for p in parts)) + 1
         manifests.append(m)
     arrays = {k: np.concatenate([p[k] for p in parts]) for k in COLUMNS}

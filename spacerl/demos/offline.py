@@ -90,17 +90,19 @@ def fit_bc(demos: Demos, updates: int, batch_size: int, seed: int, std: float, l
             return float(bc_loss(actor, as_float_tensor(demos.obs[probe]), values[probe]))
 
     first = probe_loss()
-    bar = tqdm(range(updates), disable=not progress, unit="update", desc="behaviour cloning")
-    for u in bar:
+    bar = tqdm(total=updates, disable=not progress, unit="update", desc="behaviour cloning")
+    for _ in range(updates):
         idx = rng.integers(0, len(demos), size=batch_size)
         loss = bc_loss(actor, as_float_tensor(demos.obs[idx]), values[idx])
         opt.zero_grad()
         loss.backward()
         opt.step()
-        if u % 50 == 0:
-            bar.set_postfix(loss=f"{loss.item():.4f}")
+        bar.set_postfix(loss=f"{loss.item():.4f}", refresh=False)  # this update's batch
+        bar.update(1)
+    end = probe_loss()
+    bar.set_postfix(loss=f"{first:.4f} → {end:.4f}")  # the probe's, as the policy file records them
     bar.close()
-    return actor, {"bc_loss_start": first, "bc_loss_end": probe_loss()}
+    return actor, {"bc_loss_start": first, "bc_loss_end": end}
 
 
 def fit_ddpg(demos: Demos, updates: int, batch_size: int, seed: int, std: float, gamma: float,
@@ -176,8 +178,9 @@ def _agreement(actor: GaussianCNNPolicy, demos: Demos, rows) -> float:
 
 def train_from_demos(dirs, algo: str, updates: int, out, seed: int = 0, batch_size: int = 64, std: float = 0.05,
                      eval_episodes: int = 0, progress: bool = True, bc_weight: float = 0.0,
-                     command: str | None = None) -> dict:
-    """Learn π_B from the demonstration directories ``dirs`` and write it to ``out``; returns its info."""
+                     command: str | None = None, skip_damaged: bool = False) -> dict:
+    """Learn π_B from the demonstration directories ``dirs`` and write it to ``out``; returns its info.
+    ``skip_damaged``: leave damaged or missing chunks out (one warning each) instead of stopping."""
     from spacerl.checkpoint import save_policy
     from spacerl.config import TABLE1
 
@@ -186,7 +189,7 @@ def train_from_demos(dirs, algo: str, updates: int, out, seed: int = 0, batch_si
     if not (std > 0 and math.isfinite(std)):
         raise SpaceRLError(f"--std must be a positive number, got {std}")
     dirs = [dirs] if isinstance(dirs, (str, Path)) else list(dirs)
-    demos = load_demos(*dirs)
+    demos = load_demos(*dirs, skip_damaged=skip_damaged)
     task = demos.manifest["task"]
     preset = TABLE1.get(task)
     gamma = preset.gamma if preset else 0.99
