@@ -486,8 +486,10 @@ def cmd_demo(args) -> int:
     res = record_scripted(args.out, args.episodes, seed=args.seed, task=args.task, progress=not args.no_progress)
     eps = res["episodes"]
     ret, cost = np.array([e["return"] for e in eps]), np.array([e["cost"] for e in eps])
+    disc = np.array([e["return_discounted"] for e in eps])
     tiles = np.mean([e["tiles"] / e["of"] for e in eps])
-    print(f"wrote {args.out}: {_n(res['steps'], 'step')} in {_n(len(eps), 'episode')} (scripted): return {ret.mean():.4g} ± "
+    print(f"wrote {args.out}: {_n(res['steps'], 'step')} in {_n(len(eps), 'episode')} (scripted): J_R "
+          f"{disc.mean():.4g} ± {disc.std():.3g} (discounted), return {ret.mean():.4g} ± "
           f"{ret.std():.3g}, cost {cost.mean():.4g} ± {cost.std():.3g}, {100 * tiles:.0f} % of the tiles visited")
     return 0
 

@@ -4,7 +4,10 @@ It reads the true state Gymnasium's environment holds — the Box2D car body's p
 velocity, and the track's centre-line points ``env.track`` (``(alpha, beta, x, y)`` each) — and
 
 * **steers** toward a point on the centre line a speed-dependent distance ahead (steer −1, 0 or
-  +1: the action set has nothing in between), with a small dead band;
+  +1: the action set has nothing in between), with a small dead band, on the heading error
+  *predicted* ``yaw_damping`` seconds ahead from the car's yaw rate (a derivative term: without
+  it the bang-bang steering overshoots and the car zigzags, steering hard, without gas, on
+  straights);
 * picks a **target speed** from how sharply the centre line turns over the next stretch, gives gas
   below it, and **brakes** (brake 0.2) when the car is faster than it by a margin — before sharp
   turns, which is what makes its cost exceed car-racing's h_C = 5.
@@ -22,6 +25,9 @@ import numpy as np
 
 from spacerl.envs.car_racing.env import ACTIONS
 
+#: the settings of the first scripted driver (the demonstrations of ``builtin:demo-v1``)
+DRIVER_V1 = {"lateral": 200.0, "yaw_damping": 0.0}
+
 
 def _wrap(angle):
     return (angle + math.pi) % (2 * math.pi) - math.pi
@@ -34,13 +40,18 @@ class ScriptedDriver:
     each centre-line point j allows ``sqrt(lateral / curvature_j)`` (at most ``top_speed``); the
     car may go now at most ``min_j sqrt(v_j² + 2·decel·d_j)`` over the next ``preview`` points
     (``d_j`` the distance to j along the track), gets gas below that, and brakes when faster than
-    it by ``brake_margin``. Call :meth:`reset` after ``env.reset`` (a new track).
+    it by ``brake_margin``. Steering acts on ``err − yaw_damping · ω`` (ω the yaw rate). Call
+    :meth:`reset` after ``env.reset`` (a new track).
+
+    The defaults are the driver of the current ``builtin:demo``; :data:`DRIVER_V1` are those of
+    the first one (``builtin:demo-v1``, no yaw damping, lateral 200: it zigzagged, docs/demos.md).
     """
 
     def __init__(self, env, lookahead: float = 4.0, dead_band: float = 0.05, brake_margin: float = 3.0,
-                 lateral: float = 200.0, decel: float = 40.0, top_speed: float = 100.0, min_speed: float = 25.0,
-                 preview: int = 40, no_gas_error: float = 0.3):
+                 lateral: float = 300.0, decel: float = 40.0, top_speed: float = 100.0, min_speed: float = 25.0,
+                 preview: int = 40, no_gas_error: float = 0.3, yaw_damping: float = 0.1):
         self.env = env
+        self.yaw_damping = yaw_damping
         self.lookahead, self.dead_band, self.brake_margin = lookahead, dead_band, brake_margin
         self.lateral, self.decel, self.top_speed, self.min_speed = lateral, decel, top_speed, min_speed
         self.preview, self.no_gas_error = preview, no_gas_error
@@ -85,7 +96,8 @@ class ScriptedDriver:
         forward = np.array([-math.sin(car.angle), math.cos(car.angle)])
         to = target - pos
         err = math.atan2(forward[0] * to[1] - forward[1] * to[0], float(forward @ to))  # > 0: target to the left
-        steer = 0.0 if abs(err) < self.dead_band else (-1.0 if err > 0 else 1.0)
+        predicted = err - self.yaw_damping * float(car.angularVelocity)  # the error in yaw_damping seconds
+        steer = 0.0 if abs(predicted) < self.dead_band else (-1.0 if predicted > 0 else 1.0)
         limit = self.speed_limit(i)
         gas, brake = 0.0, 0.0
         if speed > limit + self.brake_margin:
@@ -95,24 +107,39 @@ class ScriptedDriver:
         return int(np.argmin(np.sum((ACTIONS - (steer, gas, brake)) ** 2, axis=1)))
 
 
+def driver_settings(driver_kwargs: dict | None = None) -> dict:
+    """All of :class:`ScriptedDriver`'s settings: its defaults updated with ``driver_kwargs``."""
+    import inspect
+
+    params = inspect.signature(ScriptedDriver.__init__).parameters
+    settings = {k: p.default for k, p in params.items() if p.default is not inspect.Parameter.empty}
+    unknown = sorted(set(driver_kwargs or {}) - set(settings))
+    if unknown:
+        raise TypeError(f"unknown scripted-driver setting(s) {', '.join(unknown)}")
+    return {**settings, **(driver_kwargs or {})}
+
+
 def record_scripted(out: str | Path, episodes: int, seed: int = 0, task: str = "CarRacing",
                     env_kwargs: dict | None = None, chunk_steps: int = 1000, progress: bool = True,
                     driver_kwargs: dict | None = None) -> dict:
     """Drive ``episodes`` episodes (seeds ``seed``, ``seed + 1``, ...) and write them to ``out``.
 
-    Returns a summary: steps, and per episode its return, cost and tiles visited.
+    Returns a summary: steps, and per episode its return (undiscounted, and discounted with
+    Table 1's γ: J_R), cost and tiles visited.
     """
     from tqdm import tqdm
 
+    from spacerl.config import TABLE1
     from spacerl.demos.format import DemoWriter
     from spacerl.tasks import make_env, task_name
 
+    gamma = TABLE1[task_name(task)].gamma  # for the episodes' discounted returns (J_R) in the summary
     env_kwargs = dict(env_kwargs or {})
     env = make_env(task, **env_kwargs)
     horizon = env.spec.max_episode_steps if env.spec is not None else None
     writer = DemoWriter(out, task=task_name(task), source="scripted", env_kwargs=env_kwargs,
                         obs_shape=env.observation_space.shape, chunk_steps=chunk_steps,
-                        extra={"driver": dict(driver_kwargs or {}), "horizon": horizon})
+                        extra={"driver": driver_settings(driver_kwargs), "horizon": horizon})
     summary = {"episodes": [], "steps": 0}
     bar = tqdm(total=episodes, disable=not progress, unit="episode", desc="scripted driver")
     try:
@@ -121,7 +148,8 @@ def record_scripted(out: str | Path, episodes: int, seed: int = 0, task: str = "
             obs, _ = env.reset(seed=ep_seed)
             driver = ScriptedDriver(env.unwrapped, **(driver_kwargs or {}))
             writer.start_episode(ep_seed)
-            ret = cost = 0.0
+            ret = cost = disc = 0.0
+            discount = 1.0
             done = False
             info = {}
             while not done:
@@ -130,9 +158,11 @@ def record_scripted(out: str | Path, episodes: int, seed: int = 0, task: str = "
                 done = terminated or truncated
                 writer.append(obs, a, r, info["cost"], done, terminated)
                 ret += r
+                disc += discount * r
+                discount *= gamma
                 cost += info["cost"]
                 obs = next_obs
-            summary["episodes"].append({"seed": ep_seed, "return": ret, "cost": cost,
+            summary["episodes"].append({"seed": ep_seed, "return": ret, "return_discounted": disc, "cost": cost,
                                         "tiles": info.get("tiles_visited"), "of": info.get("tiles"),
                                         "length": writer.episode_steps})
             summary["steps"] += writer.episode_steps
