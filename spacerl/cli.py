@@ -524,7 +524,6 @@ def cmd_plot(args) -> int:
 
 
 def cmd_eval(args) -> int:
-    from spacerl.config import TABLE1
     from spacerl.evaluate import (
         check_video_path,
         evaluate,
@@ -548,7 +547,7 @@ def cmd_eval(args) -> int:
         raise SpaceRLError(f"{args.run} {why}: pass --task, a task name, a Gymnasium id or MODULE:FUNCTION "
                            "(a function returning the environment, e.g. --task pendulum_cost:make_env)")
     from spacerl.baselines import check_policy_fits
-    from spacerl.tasks import make_vec_env, task_name
+    from spacerl.tasks import make_vec_env
 
     env_source = resolve_task(task)
     probe = make_vec_env(env_source, 1, **env_kwargs)
@@ -556,16 +555,33 @@ def cmd_eval(args) -> int:
         check_policy_fits(policy, probe.observation_space, probe.action_space, f"policy {args.run}")
     finally:
         probe.close()
-    preset = TABLE1.get(task_name(task))
-    res = evaluate(policy, env_source, args.episodes, seed=args.seed, gamma=preset.gamma if preset else 1.0,
+    gamma = _eval_gamma(args.run, task)
+    res = evaluate(policy, env_source, args.episodes, seed=args.seed, gamma=gamma,
                    deterministic=args.deterministic, env_kwargs=env_kwargs).summary()
     print(f"{args.run} on {task}, {_n(res['episodes'], 'episode')}{' (mean action)' if args.deterministic else ''}: "
-          f"return {res['return'][0]:.4g} ± {res['return'][1]:.3g} | discounted {res['return_discounted'][0]:.4g} | "
+          f"return {res['return'][0]:.4g} ± {res['return'][1]:.3g} | discounted (γ {gamma:g}) "
+          f"{res['return_discounted'][0]:.4g} | "
           f"cost {res['cost'][0]:.4g} ± {res['cost'][1]:.3g} | length {res['length'][0]:.4g}")
     if args.video:
         n = record_video_of(policy, env_source, args, env_kwargs)
         print(f"wrote {args.video} ({n} frames)")
     return 0
+
+
+def _eval_gamma(run: str, task: str) -> float:
+    """The discount of eval's J_R: the run's own (its config.json), else the task's Table 1 γ,
+    else the generic preset's (a policy file of a custom environment)."""
+    from spacerl.config import GENERIC_PRESET, TABLE1
+    from spacerl.tasks import task_name
+
+    if Path(run).is_dir():
+        from spacerl.api import read_config
+
+        gamma = read_config(run).gamma
+        if gamma is not None:
+            return float(gamma)
+    preset = TABLE1.get(task_name(task)) if isinstance(task, str) else None
+    return (preset or GENERIC_PRESET).gamma
 
 
 def record_video_of(policy, env_source, args, env_kwargs=None) -> int:

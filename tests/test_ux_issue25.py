@@ -50,3 +50,38 @@ def test_the_progress_bar_shows_the_update_it_counts(capsys, tmp_path):
         bar = [ln for ln in lines if f" {k}/2 " in ln][0]  # as first drawn at that count
         j_r = re.search(r"J_R=([-\d.e+]+)", bar).group(1)
         assert j_r == f"{float(rows[k - 1]['return_discounted']):.3g}", (k, bar)
+
+
+PENDULUM = '''
+import gymnasium as gym
+
+class PendulumCost(gym.Wrapper):
+    def step(self, a):
+        obs, r, term, trunc, info = self.env.step(a)
+        return obs, r, term, trunc, {**info, "cost": float(abs(a[0]) > 1.0)}
+
+def make_env():
+    return PendulumCost(gym.make("Pendulum-v1"))
+'''
+
+
+def test_eval_of_a_custom_env_run_discounts_with_the_runs_gamma(tmp_path, capsys, monkeypatch):
+    """Item 7: eval used γ = 1 for a custom environment, whatever the run's config said."""
+    import importlib
+    import re
+    import sys
+
+    import spacerl
+
+    (tmp_path / "i25_pendulum_cost.py").write_text(PENDULUM)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    mod = importlib.import_module("i25_pendulum_cost")
+    spacerl.train(mod.make_env, algo="pcpo", run_dir=tmp_path / "p", updates=1, batch_size=400, progress=False,
+                  gamma=0.9)
+    sys.modules.pop("i25_pendulum_cost")
+    rc, out, err = run(capsys, "eval", tmp_path / "p", "--episodes", "2", "--task", "i25_pendulum_cost:make_env")
+    assert rc == 0, err
+    ret = float(re.search(r"return ([-\d.e+]+) ±", out).group(1))
+    disc = float(re.search(r"discounted \(γ 0.9\) ([-\d.e+]+)", out).group(1))
+    assert ret < 0 and ret < 5 * disc, out  # 200 steps of negative reward, discounted at 0.9: ~10× smaller
