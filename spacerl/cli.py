@@ -207,6 +207,15 @@ def build_parser() -> argparse.ArgumentParser:
 # --- commands ----------------------------------------------------------------------------------
 
 
+def _rounded(v):
+    """A value for the eye: floats to 4 significant digits (lists of them too), the rest as is."""
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    if isinstance(v, (list, tuple)) and v and all(isinstance(x, float) for x in v):
+        return "[" + ", ".join(f"{x:.4g}" for x in v) + "]"
+    return v
+
+
 def _n(count, word: str) -> str:
     """``1 episode``, ``2 episodes``."""
     return f"{count} {word}{'' if count == 1 else 's'}"
@@ -402,7 +411,7 @@ def cmd_baseline(args) -> int:
         shown = args.path if str(path) == args.path else f"{args.path} ({path})"
         print(f"{shown}: {policy.spec}")
         for k, v in sorted(info.items()):
-            print(f"  {k}: {v}")
+            print(f"  {k}: {_rounded(v)}")
         if "J_D" not in info:
             print("  J_D: not recorded (measure it with 'spacerl baseline divergence BASELINE --task TASK')")
         return 0

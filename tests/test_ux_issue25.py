@@ -85,3 +85,12 @@ def test_eval_of_a_custom_env_run_discounts_with_the_runs_gamma(tmp_path, capsys
     ret = float(re.search(r"return ([-\d.e+]+) ±", out).group(1))
     disc = float(re.search(r"discounted \(γ 0.9\) ([-\d.e+]+)", out).group(1))
     assert ret < 0 and ret < 5 * disc, out  # 200 steps of negative reward, discounted at 0.9: ~10× smaller
+
+
+def test_baseline_info_rounds_its_numbers(capsys):
+    import re
+
+    rc, out, err = run(capsys, "baseline", "info", "builtin:cost", "--task", "PointCircle")
+    assert rc == 0, err
+    assert "J_R:" in out and "h_c: 5" in out
+    assert not re.search(r"\d\.\d{5,}", out), out  # no 0.9010549372818508
