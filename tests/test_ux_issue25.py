@@ -94,3 +94,13 @@ def test_baseline_info_rounds_its_numbers(capsys):
     assert rc == 0, err
     assert "J_R:" in out and "h_c: 5" in out
     assert not re.search(r"\d\.\d{5,}", out), out  # no 0.9010549372818508
+
+
+def test_experiment_dry_run_needs_no_out_but_a_real_run_does(capsys):
+    from tests.cli_helpers import one_error
+
+    rc, out, err = run(capsys, "experiment", "fig10", "--tasks", "PointCircle", "--seeds", "1", "--dry-run")
+    assert rc == 0, err
+    assert out.strip().endswith("runs"), out
+    rc, _, err = run(capsys, "experiment", "fig10", "--tasks", "PointCircle", "--seeds", "1")
+    assert "--out" in one_error(rc, err)

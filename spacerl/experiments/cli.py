@@ -21,7 +21,8 @@ def add_experiment_parser(sub) -> None:
                    help="comma-separated task names, or all (the seven tasks)")
     p.add_argument("--seeds", type=cli_args.positive_int, default=5, help="number of seeds per method and task")
     p.add_argument("--first-seed", type=cli_args.seed, default=0, help="seeds are FIRST..FIRST+N-1 (default 0)")
-    p.add_argument("--out", required=True, help="output directory (shared run directories live in OUT/runs)")
+    p.add_argument("--out", help="output directory (shared run directories live in OUT/runs); required but "
+                                 "with --dry-run")
     p.add_argument("--budget", choices=tuple(BUDGETS), default="quick",
                    help="quick (per task, about an hour for one figure of 5 seeds on 2 cores: the README's "
                         "table) or paper (Table 1)")
@@ -95,7 +96,10 @@ def cmd_experiment(args) -> int:
         tasks = list(TASKS)
     if not tasks:
         raise SpaceRLError("--tasks is empty")
-    cli_args.check_output(args.out, "output directory", is_dir=True)
+    if args.out is None and not args.dry_run:
+        raise SpaceRLError("experiment needs --out DIR (only --dry-run, which writes nothing, goes without)")
+    if args.out is not None:
+        cli_args.check_output(args.out, "output directory", is_dir=True)
     algos = [a.strip() for a in args.methods.split(",") if a.strip()] if args.methods else None
     if args.dry_run:
         names = EXPERIMENTS if args.name == "all" else (args.name,)
