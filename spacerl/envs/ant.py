@@ -556,7 +556,7 @@ class AntRobots(Robots):
 
     Args:
         num_envs: the number of copies.
-        nthread: physics threads (default :func:`default_threads`, at most one per 16 copies).
+        nthread: physics threads (default :func:`default_threads`, at most one per 8 copies).
         backend: ``"batch"`` (``mujoco.batch.Batch``), ``"threads"`` (the fallback) or
             ``"auto"`` (the batch where the installed mujoco has it).
         walls: put walls around the arena at this distance (:func:`ant_xml`; gather: 7).
@@ -579,9 +579,10 @@ class AntRobots(Robots):
         elif backend == "batch" and not batch_available():
             raise ValueError(f"mujoco {mujoco.__version__} has no mujoco.batch.Batch; use backend='threads'")
         self.num_envs = n = int(num_envs)
-        # a thread per 16 copies at least: handing one copy to each thread costs more than it
-        # saves (an ant step is ~45 µs), the more so on a busy machine
-        self.nthread = max(1, min(default_threads(), n // 16)) if nthread is None else int(nthread)
+        # a thread per 8 copies at least: handing one copy to each thread costs more than it
+        # saves (an ant step is ~45–90 µs); at the study budget's 20 copies two threads halve the
+        # physics on an idle 2-core machine (docs/benchmarks.md, issue 24)
+        self.nthread = max(1, min(default_threads(), n // 8)) if nthread is None else int(nthread)
         if self.nthread < 1:
             raise ValueError(f"nthread must be positive, got {nthread}")
         self.walls = None if walls is None else float(walls)
