@@ -109,6 +109,8 @@ def sampling_line(run_dir: Path, cfg: TrainConfig, num_envs: int, n_steps: int, 
         how = (f"whole episodes of {horizon} steps" if horizon else
                f"the same number of steps in each of the {num_envs} environments")
         note = f"; batch size {cfg.batch_size:,} rounded up to {how}"
+    if cfg.num_envs and num_envs < cfg.num_envs:
+        note += f"; num_envs {cfg.num_envs} is more copies than a batch of {cfg.batch_size:,} needs: {num_envs} used"
     what = f"resuming {run_dir} at update {start}" if start else f"run {run_dir}"
     return (f"{what}: {cfg.algo} on {cfg.task}, {samples:,} samples per update "
             f"({num_envs} environment(s) × {n_steps} steps{note}), to update {total}")

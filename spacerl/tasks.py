@@ -100,6 +100,10 @@ class TaskSpec:
             fn = functools.partial(self.factory, **kwargs) if kwargs else self.factory
         else:
             fn = functools.partial(gym.make, self.env_id, **kwargs)
+        if workers and self.one_per_process and workers != num_envs:
+            raise SpaceRLError(f"task {self.name} runs one simulator per process, so each of its {num_envs} copies "
+                               f"is stepped in its own worker process; --env-workers {workers} (env_workers) does not "
+                               "apply: leave it out (--num-envs chooses the copies)")
         if workers is None and self.one_per_process:
             if num_envs > MAX_PROCESSES:
                 raise SpaceRLError(f"task {self.name} steps each copy in its own process (one simulator per process): "

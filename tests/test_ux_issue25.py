@@ -104,3 +104,23 @@ def test_experiment_dry_run_needs_no_out_but_a_real_run_does(capsys):
     assert out.strip().endswith("runs"), out
     rc, _, err = run(capsys, "experiment", "fig10", "--tasks", "PointCircle", "--seeds", "1")
     assert "--out" in one_error(rc, err)
+
+
+def test_more_copies_than_the_batch_needs_is_said(capsys, tmp_path):
+    rc, out, err = run(capsys, "train", "--task", "PointCircle", "--algo", "trpo", "--num-envs", "50", "--batch-size",
+                       "400", "--updates", "1", "--no-progress", "--out", tmp_path / "run")
+    assert rc == 0, err
+    assert "num_envs 50 is more copies than a batch of 400 needs: 8 used" in out, out
+
+
+def test_env_workers_on_a_one_process_per_copy_task_is_an_error(capsys, tmp_path):
+    import pytest
+
+    from tests.cli_helpers import one_error
+
+    pytest.importorskip("libsumo")
+    rc, _, err = run(capsys, "train", "--task", "Grid", "--algo", "trpo", "--env-workers", "2", *SMALL,
+                     "--updates", "1", "--out", tmp_path / "run")
+    line = one_error(rc, err)
+    assert "--env-workers 2" in line and "does not apply" in line, line
+    assert not (tmp_path / "run").exists()
