@@ -396,3 +396,17 @@ def test_a_program_started_dying_with_parent_ends_with_it():
     with open(f"/proc/{pids[0]}/cmdline") as f:
         assert f.read().split("\0")[0] == "sleep"  # the wrapper exec'd the program itself
     _kill_parent_and_check(proc, pids)
+
+
+def test_the_restart_warning_names_one_copy_and_stands_on_its_own_line(capfd):
+    """Issue 25 item 10: it said "copies 2–2" and was glued to the progress bar."""
+    from tqdm import tqdm
+
+    vec = SubprocVecEnv(Walk, 3, workers=3)
+    with tqdm(total=10, file=__import__("sys").stderr, disable=False) as bar:
+        bar.update(1)
+        capfd.readouterr()
+        run(vec, steps=3, kill_at=1)
+    err = capfd.readouterr().err
+    line = [ln for ln in err.replace("\r", "\n").splitlines() if "warning:" in ln][0]
+    assert line.startswith("warning: environment worker 1 (copy 1) died"), err

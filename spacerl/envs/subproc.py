@@ -114,6 +114,16 @@ def _rollout(conn, vec: SerialVecEnv, policy_bytes: bytes, seeds, n_steps: int, 
     return b.obs, b.actions, b.rewards, b.costs, b.terminated, b.truncated, b.final_obs, b.final_index
 
 
+def _warn(line: str) -> None:
+    """One line on stderr, on a line of its own even under a progress bar (tqdm's write)."""
+    try:
+        from tqdm import tqdm
+
+        tqdm.write(line, file=sys.stderr)
+    except ImportError:
+        print(line, file=sys.stderr, flush=True)
+
+
 #: seconds between a rolling-out worker's "still alive" messages
 HEARTBEAT = 2.0
 
@@ -215,8 +225,9 @@ class SubprocVecEnv(VecEnv):
         old.kill()
         self.restarts += 1
         copies = old.copies
-        print(f"warning: environment worker {w} (copies {copies[0]}–{copies[-1]}) died ({why}); restarted, "
-              f"its episodes replayed from their seeds", file=sys.stderr, flush=True)
+        which = f"copy {copies[0]}" if len(copies) == 1 else f"copies {copies[0]}–{copies[-1]}"
+        _warn(f"warning: environment worker {w} ({which}) died ({why}); restarted, its episodes replayed from "
+              "their seeds")
         new = self._spawn(copies)
         self._workers[w] = new
         if self._seeds is not None:
