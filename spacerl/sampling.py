@@ -191,13 +191,20 @@ class Sampler:
                 return batch
         device = next(policy.parameters()).device if isinstance(policy, torch.nn.Module) else torch.device("cpu")
         with torch.no_grad(), torch_threads(1):
-            act = numpy_actions(policy, generator) if device.type == "cpu" else None
+            act = numpy_actions(policy, generator) if device.type == "cpu" and env.num_envs <= NUMPY_MAX_ROWS else None
             if act is None:
                 def act(obs: np.ndarray) -> np.ndarray:
                     # sampled on the CPU from the run's generator, whatever the policy's device
                     return policy.distribution(as_float_tensor(obs, device)).to("cpu").sample(generator).numpy()
 
             return run_rollout(env, act, seeds, self.n_steps)
+
+
+#: the most copies whose policy calls go through numpy (:func:`numpy_actions`): above it, numpy's
+#: BLAS (OpenBLAS) takes several threads for a matrix product, and on a busy machine they wait for
+#: each other (measured: 11 ms instead of 0.09 ms for PointGather's 667 × 29 × 64 at a load of 5),
+#: while torch's per-call overhead, which the numpy path saves, no longer matters
+NUMPY_MAX_ROWS = 64
 
 
 def numpy_actions(policy, generator: torch.Generator) -> Callable[[np.ndarray], np.ndarray] | None:
