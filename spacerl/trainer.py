@@ -254,6 +254,8 @@ class Trainer:
         from tqdm import tqdm
 
         rows = []
+        if self.state["update"] >= total_updates:  # nothing to do: no bar, no sampling
+            return rows
         if self.algorithm.needs_baseline_return and self.state.get("baseline_return") is None:
             self.state["baseline_return"] = self._baseline_return()
         bar = tqdm(total=total_updates, initial=self.state["update"], disable=not progress, unit="update",

@@ -124,3 +124,12 @@ def test_env_workers_on_a_one_process_per_copy_task_is_an_error(capsys, tmp_path
     line = one_error(rc, err)
     assert "--env-workers 2" in line and "does not apply" in line, line
     assert not (tmp_path / "run").exists()
+
+
+def test_resuming_to_fewer_updates_than_done_prints_only_nothing_to_do(capsys, tmp_path):
+    rc, _, err = run(capsys, "train", "--task", "PointCircle", "--algo", "trpo", "--updates", "2",
+                     "--batch-size", "400", "--no-progress", "--out", tmp_path / "run")
+    assert rc == 0, err
+    rc, out, err = run(capsys, "train", "--resume", tmp_path / "run", "--updates", "1")
+    assert rc == 0, err
+    assert out.strip().startswith("nothing to do") and "update" not in err and "%" not in err, (out, err)
