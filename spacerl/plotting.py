@@ -118,11 +118,16 @@ def group_runs(runs, label_fn=run_label, report=None) -> OrderedDict[str, list]:
             skipped.append(d)
             continue
         key = f"label:{label}" if label is not None else _config_key(config)
-        group = by_key.setdefault(key, {"label": label or label_fn(config), "config": config, "runs": []})
+        group = by_key.setdefault(key, {"label": label or label_fn(config), "given": label is not None,
+                                        "config": config, "runs": []})
         group["runs"].append((d, config, rows))
     if not by_key:
         raise SpaceRLError("none of the given run directories has any progress rows yet")
     groups_list = list(by_key.values())
+    if len({str(g["config"].get("task")) for g in groups_list}) > 1:  # runs of several tasks: say which
+        for g in groups_list:
+            if not g["given"]:
+                g["label"] = f"{g['config'].get('task', '?')}: {g['label']}"
     labels = _disambiguate([g["label"] for g in groups_list], [g["config"] for g in groups_list])
     groups: OrderedDict[str, list] = OrderedDict()
     for label, g in zip(labels, groups_list):
@@ -219,7 +224,7 @@ def plot_learning_curves(run_dirs: Sequence[str | Path] | Mapping, out: str | Pa
     axes, motion = grid[0], grid[1][:2]
     legend_ax = grid[1][2]
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
-    h_cs = set()
+    h_cs: dict[float, set[str]] = {}
     for i, (label, runs) in enumerate(groups.items()):
         color = colors[i % len(colors)]
         rows = [r for _, r in runs]
@@ -232,9 +237,11 @@ def plot_learning_curves(run_dirs: Sequence[str | Path] | Mapping, out: str | Pa
                 _shade(ax, x, m, s, n, color)
         for cfg, _ in runs:
             if cfg.get("h_c") is not None:
-                h_cs.add(float(cfg["h_c"]))
-    for h_c in sorted(h_cs):
-        axes[0].axhline(h_c, color="k", ls="--", lw=1, label=f"$h_C$ = {h_c:g}")
+                h_cs.setdefault(float(cfg["h_c"]), set()).add(str(cfg.get("task", "?")))
+    several = len({t for tasks in h_cs.values() for t in tasks}) > 1
+    for j, h_c in enumerate(sorted(h_cs)):  # one line per value, named by its tasks when there are several
+        which = f" ({', '.join(sorted(h_cs[h_c]))})" if several else ""
+        axes[0].axhline(h_c, color="k", ls=("--", ":", "-.")[j % 3], lw=1, label=f"$h_C$ = {h_c:g}{which}")
     for ax, ylabel in zip((*axes, *motion), ("undiscounted constraint cost J_C", "discounted reward J_R",
                                              "undiscounted divergence cost J_D", "policy entropy (mean per state)",
                                              "KL of the update")):

@@ -133,3 +133,31 @@ def test_resuming_to_fewer_updates_than_done_prints_only_nothing_to_do(capsys, t
     rc, out, err = run(capsys, "train", "--resume", tmp_path / "run", "--updates", "1")
     assert rc == 0, err
     assert out.strip().startswith("nothing to do") and "update" not in err and "%" not in err, (out, err)
+
+
+def test_plot_of_two_tasks_names_the_task_in_the_legend_and_in_each_h_c_line(capsys, tmp_path, monkeypatch):
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    for task in ("PointCircle", "PointGather"):
+        rc, _, err = run(capsys, "train", "--task", task, "--algo", "trpo", "--updates", "1", "--batch-size", "300",
+                         "--no-progress", "--no-tensorboard", "--out", tmp_path / task)
+        assert rc == 0, err
+    seen = {}
+    real_save = __import__("spacerl.plotting", fromlist=["_save"])._save
+
+    def keep(fig, out):
+        seen["labels"] = [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
+        return real_save(fig, out)
+
+    monkeypatch.setattr("spacerl.plotting._save", keep)
+    rc, _, err = run(capsys, "plot", tmp_path / "PointCircle", tmp_path / "PointGather", "--out", tmp_path / "f.png")
+    assert rc == 0, err
+    labels = seen["labels"]
+    assert any(lb.startswith("PointCircle: TRPO") for lb in labels), labels
+    assert any(lb.startswith("PointGather: TRPO") for lb in labels), labels
+    h_c = [lb for lb in labels if "h_C" in lb]
+    assert h_c == ["$h_C$ = 0.5 (PointGather)", "$h_C$ = 5 (PointCircle)"], labels
+    plt.close("all")
