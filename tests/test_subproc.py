@@ -410,3 +410,25 @@ def test_the_restart_warning_names_one_copy_and_stands_on_its_own_line(capfd):
     err = capfd.readouterr().err
     line = [ln for ln in err.replace("\r", "\n").splitlines() if "warning:" in ln][0]
     assert line.startswith("warning: environment worker 1 (copy 1) died"), err
+
+
+@pytest.mark.skipif(not os.path.isdir("/proc"), reason="needs /proc")
+def test_a_killed_experiment_leaves_no_pool_process(tmp_path):
+    import subprocess
+    import sys
+    import time
+
+    proc = subprocess.Popen([sys.executable, "-m", "spacerl.cli", "experiment", "fig10", "--tasks", "PointCircle",
+                             "--seeds", "1", "--methods", "cpo,pcpo", "--updates", "500", "--batch-size", "400",
+                             "--workers", "2", "--out", str(tmp_path / "x")],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        pids, end = [], time.monotonic() + 120
+        while time.monotonic() < end and proc.poll() is None and not list((tmp_path / "x").glob("runs/*/progress.csv")):
+            time.sleep(0.2)  # until a run is under way in a pool process
+        pids = _descendants(proc.pid)
+    except BaseException:
+        proc.kill()
+        raise
+    assert proc.poll() is None, "the experiment ended before it could be killed"
+    _kill_parent_and_check(proc, pids)

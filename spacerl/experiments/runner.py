@@ -25,6 +25,7 @@ from typing import Callable, Sequence
 
 from spacerl.errors import SpaceRLError
 from spacerl.experiments.grids import RunSpec
+from spacerl.procs import die_with_parent
 
 RUNS = "runs"
 
@@ -244,7 +245,10 @@ def run_local(specs: Sequence[RunSpec], out_dir: Path, workers: int | None = Non
     try:
         while todo:
             broken: list[RunSpec] = []
-            with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=mp.get_context("spawn")) as pool:
+            # a pool process ends with this one, however it dies (its environment workers with it);
+            # no PR_SET_PDEATHSIG: the pool may start processes from its own thread
+            with ProcessPoolExecutor(max_workers=min(workers, len(todo)), mp_context=mp.get_context("spawn"),
+                                     initializer=die_with_parent, initargs=(os.getpid(), False)) as pool:
                 pending = {pool.submit(execute_run, asdict(s), str(out_dir), threads): s for s in todo}
                 while pending:
                     finished, _ = wait(pending, return_when=FIRST_COMPLETED)
