@@ -24,16 +24,16 @@ import tempfile
 import time
 from pathlib import Path
 
-#: one run: spacerl.train, printing the thread count and measured load of each update's training phase
+#: one run: spacerl.train, printing each update's thread count and the others' load that decided it
 RUNNER = """
 import json, sys
 import spacerl, spacerl.trainer as T
-log, end = [], T.ThreadPolicy.end
+log, begin = [], T.ThreadPolicy.begin
 def logged(self):
-    used = self.threads
-    end(self)
-    log.append((used, None if self.last_load is None else round(self.last_load, 2)))
-T.ThreadPolicy.end = logged
+    n = begin(self)
+    log.append((n, None if self.last_load is None else round(self.last_load, 2)))
+    return n
+T.ThreadPolicy.begin = logged
 a = json.loads(sys.argv[1])
 spacerl.train(a["task"], algo=a["algo"], baseline=a["baseline"], run_dir=a["out"], updates=a["updates"],
               batch_size=a["batch_size"], progress=False, verbose=False, tensorboard=False, **a["settings"])
@@ -89,10 +89,10 @@ def main() -> None:
     print("| case | run | wall s | s/update | of which update (train) s | threads, others' load per update |")
     print("|---|---:|---:|---:|---:|---|")
     with tempfile.TemporaryDirectory() as tmp:
-        for case in args.cases.split(","):
+        for j, case in enumerate(args.cases.split(",")):  # a case may be repeated
             n = 2 if case.startswith("pair") else 1
             threads = cores if case.endswith("torch") else None
-            for i, r in enumerate(_runs(Path(tmp), case, n, args, threads)):
+            for i, r in enumerate(_runs(Path(tmp), f"{j}-{case}", n, args, threads)):
                 print(f"| {case} | {i} | {r['wall']:.1f} | {r['update']:.2f} | {r['train']:.2f} | {r['threads']} |",
                       flush=True)
     print(f"load average at end: {open('/proc/loadavg').read().split()[:3]}")

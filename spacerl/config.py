@@ -150,9 +150,9 @@ class TrainConfig:
                           "processes: the SUMO tasks and --env-workers)", "auto")
     env_workers: int | None = _help("worker processes that step a Gymnasium environment's copies (default: "
                                     "none, stepped in this process; native batched tasks take none)")
-    torch_threads: int | None = _help("torch threads of the update (default: the cores the rest of the machine "
-                                      "leaves free, measured each update, at least 1; torch's own count when "
-                                      "OMP_NUM_THREADS or MKL_NUM_THREADS is set)")
+    torch_threads: int | None = _help("torch threads of the updates (default: the cores the rest of the machine "
+                                      "leaves free while the run starts, at least 1, kept for the run; torch's "
+                                      "own count when OMP_NUM_THREADS or MKL_NUM_THREADS is set)")
     device: str = _help("torch device of the networks: cpu, cuda, cuda:N", "cpu")
     chunk_size: int | None = _help("samples per pass over the batch in the update (default: from the observation "
                                    "size, about 32 MB of float32 observations)")

@@ -99,28 +99,35 @@ def _busy_jiffies(cpus) -> int | None:
 
 
 class ThreadPolicy:
-    """How many torch threads an update's training phase uses (sampling always uses one).
+    """How many torch threads a run's updates use (sampling always uses one).
 
-    * ``requested`` (the ``torch_threads`` setting, ``--set torch_threads=N``): that many, always;
+    * ``requested`` (the ``torch_threads`` setting, ``--set torch_threads=N``): that many;
     * else, when ``OMP_NUM_THREADS`` or ``MKL_NUM_THREADS`` is set: torch's own count (which
-      follows them), always;
-    * else (the default) a measured rule: the cores that the rest of the machine left free
-      during the last training phase, at least 1. Starts at 1; after each training phase the
-      machine's busy CPU time (/proc/stat) less this process's own gives the other jobs' load,
-      and the next phase uses ``round(cores − load)`` threads. A run alone on an idle
-      machine so uses every core (as torch's default does), two runs sharing a 2-core machine
-      one each: torch's OpenMP threads on busy cores wait for each other and make an update
-      15–60× slower (docs/benchmarks.md, "Thread policy"). Results do not depend on the count.
+      follows them);
+    * else (the default) a measured rule, decided once per run: the cores the rest of the
+      machine leaves free while the run starts (from the policy's creation to the end of the
+      first update's sampling, at least :attr:`MIN_WINDOW` seconds), at least 1:
+      ``floor(cores − load + 0.2)`` threads, where ``load`` is the busy CPU time of the machine
+      (/proc/stat) less this process's own, per second. A run alone on an idle machine so uses
+      every core (as torch's default does), two runs started together on a 2-core machine one
+      each: torch's OpenMP threads on busy cores wait for each other and make an update many
+      times slower (docs/benchmarks.md, "Thread policy").
 
+    The count is kept for the whole run and recorded in its checkpoint (a resumed run uses it
+    again, :meth:`fix`), because large torch reductions give different last bits with
+    different thread counts: with one count a run is reproducible, resumed or not.
     Where /proc/stat cannot be read the default is one thread.
     """
 
-    #: shortest window (seconds, summed over training phases) that the load is measured on
+    #: shortest window (seconds) the load is measured on
     MIN_WINDOW = 0.3
+    #: margin of the rule: all cores only when the others use less than 0.2 of one
+    MARGIN = 0.2
 
     def __init__(self, requested: int | None = None):
         self.cores = usable_cores()
-        self.adaptive = False
+        self.decided = True
+        self.last_load: float | None = None  # the others' load (cores) that decided the count
         if requested:
             self.threads = int(requested)
         elif any(os.environ.get(v, "").strip() for v in THREAD_ENV_VARS):
@@ -131,47 +138,39 @@ class ThreadPolicy:
                 self._cpus = os.sched_getaffinity(0)
             except (AttributeError, OSError):
                 self._cpus = set(range(self.cores))
-            self.adaptive = self.cores > 1 and _busy_jiffies(self._cpus) is not None
-        self._ticks = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
-        self._window = None
-        self._wall = self._cpu = self._busy = 0.0
-        self.last_load: float | None = None  # the others' load (cores) of the last measurement
+            busy = _busy_jiffies(self._cpus) if self.cores > 1 else None
+            if busy is not None:
+                self.decided = False
+                self._ticks = os.sysconf("SC_CLK_TCK") if hasattr(os, "sysconf") else 100
+                self._window = (time.perf_counter(), time.process_time(), busy)
         self._before = torch.get_num_threads()
-        self.apply()
+
+    def fix(self, threads: int) -> None:
+        """Use ``threads`` from now on (a resumed run's recorded count)."""
+        self.threads, self.decided = int(threads), True
 
     def restore(self) -> None:
         """Give torch back the thread count it had before (the run ended)."""
         if torch.get_num_threads() != self._before:
             torch.set_num_threads(self._before)
 
-    def apply(self) -> int:
+    def begin(self) -> int:
+        """An update's training phase starts: decide the count if not yet done, and use it."""
+        if not self.decided:
+            wall0, cpu0, busy0 = self._window
+            wait = self.MIN_WINDOW - (time.perf_counter() - wall0)
+            if wait > 0:
+                time.sleep(wait)
+            busy = _busy_jiffies(self._cpus)
+            wall = time.perf_counter() - wall0
+            if busy is not None and wall > 0:
+                own = time.process_time() - cpu0
+                self.last_load = load = max(0.0, ((busy - busy0) / self._ticks - own) / wall)
+                self.threads = max(1, min(self.cores, int(self.cores - load + self.MARGIN)))
+            self.decided = True
         if torch.get_num_threads() != self.threads:
             torch.set_num_threads(self.threads)
         return self.threads
-
-    def begin(self) -> None:
-        """A training phase starts: use the chosen count, start measuring."""
-        self.apply()
-        if self.adaptive:
-            self._window = (time.perf_counter(), time.process_time(), _busy_jiffies(self._cpus))
-
-    def end(self) -> None:
-        """A training phase ended: measure the others' load, choose the next phase's count."""
-        if not self.adaptive or self._window is None:
-            return
-        wall0, cpu0, busy0 = self._window
-        busy = _busy_jiffies(self._cpus)
-        self._window = None
-        if busy is None or busy0 is None:
-            return
-        self._wall += time.perf_counter() - wall0
-        self._cpu += time.process_time() - cpu0
-        self._busy += (busy - busy0) / self._ticks
-        if self._wall < self.MIN_WINDOW:
-            return
-        self.last_load = load = max(0.0, (self._busy - self._cpu) / self._wall)
-        self.threads = max(1, min(self.cores, int(self.cores - load + 0.5)))
-        self._wall = self._cpu = self._busy = 0.0
 
 
 @dataclass
@@ -237,6 +236,9 @@ class Trainer:
         if not path.exists():
             return
         self.state = load_checkpoint(path, self.policy, self.critic, self.critic_opt)
+        threads = self.state.get("torch_threads")
+        if not self.cfg.torch_threads and isinstance(threads, int) and not isinstance(threads, bool) and threads > 0:
+            self.threads.fix(threads)  # the count the run was trained with: the same rows
         self.logger.restore(self.state["update"])
 
     def save(self) -> None:
@@ -293,7 +295,7 @@ class Trainer:
         """One update k → k+1; returns its progress row."""
         k = self.state["update"]
         batch = self.collect(k)
-        self.threads.begin()
+        self.state["torch_threads"] = self.threads.begin()  # recorded: a resumed run uses the same
         t0 = time.perf_counter()
         ev = self.evaluate(batch)
         lin = self.linearise(batch, ev, k)
@@ -303,7 +305,6 @@ class Trainer:
                                       self.cfg.critic_minibatch, batch_generator(self.cfg.seed, k, 2))
         row = self._bookkeeping(batch, ev, info, backtracks, kl, entropy, critic_loss)
         train_seconds = time.perf_counter() - t0
-        self.threads.end()
         row.update(sample_seconds=batch.seconds, train_seconds=train_seconds,
                    update_seconds=batch.seconds + train_seconds)
         return row

@@ -1,4 +1,4 @@
-"""The thread policy (issue 25 item 1): one torch thread unless the machine has cores to spare."""
+"""The thread policy (issue 25 item 1): decided once per run from the load while it starts."""
 
 import torch
 
@@ -6,7 +6,7 @@ import spacerl.trainer as trainer_mod
 from spacerl.trainer import ThreadPolicy
 
 
-class FakeClock:
+class FakeMachine:
     """perf_counter, process_time and /proc/stat's busy ticks, moved by hand."""
 
     def __init__(self, monkeypatch, cores=2):
@@ -17,81 +17,108 @@ class FakeClock:
         monkeypatch.setattr(trainer_mod, "_busy_jiffies", lambda cpus: self.busy)
         monkeypatch.setattr(trainer_mod.time, "perf_counter", lambda: self.wall)
         monkeypatch.setattr(trainer_mod.time, "process_time", lambda: self.cpu)
+        monkeypatch.setattr(trainer_mod.time, "sleep", lambda s: self.run(s, 0, self.other))
+        self.other = 0.0
         for v in trainer_mod.THREAD_ENV_VARS:
             monkeypatch.delenv(v, raising=False)
 
-    def phase(self, policy, seconds, own_cores, other_cores):
-        """One training phase of ``seconds`` in which we use ``own_cores`` and others ``other_cores``."""
-        policy.begin()
+    def run(self, seconds, own_cores, other_cores):
+        """``seconds`` pass in which we use ``own_cores`` and the rest of the machine ``other_cores``."""
+        self.other = other_cores
         self.wall += seconds
         self.cpu += seconds * own_cores
         self.busy += round(100 * seconds * (own_cores + other_cores))
-        policy.end()
-        return policy.threads
 
 
-def test_default_starts_on_one_thread_and_takes_free_cores(monkeypatch):
-    before = torch.get_num_threads()
-    clock = FakeClock(monkeypatch)
+def _policy_after_start(machine, seconds, other):
     p = ThreadPolicy(None)
+    machine.run(seconds, 1, other)  # start-up and the first batch's sampling
+    return p, p.begin()
+
+
+def test_alone_on_an_idle_machine_it_takes_every_core(monkeypatch):
+    before = torch.get_num_threads()
+    machine = FakeMachine(monkeypatch)
+    p, threads = _policy_after_start(machine, 2.0, other=0.05)
     try:
-        assert p.adaptive and p.threads == 1 and torch.get_num_threads() == 1
-        assert clock.phase(p, 1.0, own_cores=1, other_cores=0) == 2  # alone: both cores
-        assert torch.get_num_threads() == 1  # the count changes at the next phase
-        p.begin()
-        assert torch.get_num_threads() == 2
-        p.end()
+        assert threads == 2 and torch.get_num_threads() == 2
+        machine.run(5.0, 2, 1.5)  # another job starts later: the run keeps its count
+        assert p.begin() == 2
     finally:
         p.restore()
     assert torch.get_num_threads() == before
 
 
-def test_default_stays_on_one_thread_beside_another_job(monkeypatch):
-    clock = FakeClock(monkeypatch)
-    p = ThreadPolicy(None)
+def test_beside_another_job_it_takes_one_thread(monkeypatch):
+    for other in (1.0, 0.5, 0.25):
+        machine = FakeMachine(monkeypatch)
+        p, threads = _policy_after_start(machine, 2.0, other=other)
+        try:
+            assert threads == 1 and torch.get_num_threads() == 1, other
+            assert abs(p.last_load - other) < 0.02
+        finally:
+            p.restore()
+
+
+def test_a_short_start_is_measured_for_at_least_the_minimum_window(monkeypatch):
+    machine = FakeMachine(monkeypatch)
+    p, threads = _policy_after_start(machine, 0.01, other=1.0)  # the sleep sees the other job too
     try:
-        assert clock.phase(p, 1.0, own_cores=1, other_cores=1) == 1  # another run on the other core
-        assert clock.phase(p, 1.0, own_cores=1, other_cores=0.7) == 1
-        assert clock.phase(p, 1.0, own_cores=1, other_cores=0.1) == 2  # the other job ended
-        assert clock.phase(p, 1.0, own_cores=2, other_cores=1.2) == 1  # a new one started
+        assert threads == 1 and machine.wall >= ThreadPolicy.MIN_WINDOW
     finally:
         p.restore()
 
 
-def test_short_phases_are_summed_before_deciding(monkeypatch):
-    clock = FakeClock(monkeypatch)
-    p = ThreadPolicy(None)
-    try:
-        assert clock.phase(p, 0.1, own_cores=1, other_cores=0) == 1  # too short a window to judge
-        assert clock.phase(p, 0.1, own_cores=1, other_cores=0) == 1
-        assert clock.phase(p, 0.2, own_cores=1, other_cores=0) == 2
-    finally:
-        p.restore()
-
-
-def test_setting_and_environment_variables_win(monkeypatch):
-    clock = FakeClock(monkeypatch)
+def test_setting_environment_variables_and_a_recorded_count_win(monkeypatch):
+    machine = FakeMachine(monkeypatch)
     p = ThreadPolicy(3)
+    machine.run(1.0, 1, 0)
     try:
-        assert not p.adaptive and torch.get_num_threads() == 3
-        assert clock.phase(p, 1.0, own_cores=1, other_cores=1) == 3
+        assert p.begin() == 3
+    finally:
+        p.restore()
+    p = ThreadPolicy(None)
+    p.fix(2)  # what a resumed run's checkpoint says
+    machine.run(1.0, 1, 1.0)
+    try:
+        assert p.begin() == 2
     finally:
         p.restore()
     monkeypatch.setenv("OMP_NUM_THREADS", "2")
     torch.set_num_threads(2)  # what torch does when it starts with OMP_NUM_THREADS=2
     try:
         p = ThreadPolicy(None)
-        assert not p.adaptive and p.threads == 2
-        assert clock.phase(p, 1.0, own_cores=2, other_cores=1) == 2
+        machine.run(1.0, 1, 1.0)
+        assert p.begin() == 2
         p.restore()
     finally:
         torch.set_num_threads(1)
 
 
 def test_single_core_machine_uses_one_thread(monkeypatch):
-    clock = FakeClock(monkeypatch, cores=1)
-    p = ThreadPolicy(None)
+    machine = FakeMachine(monkeypatch, cores=1)
+    p, threads = _policy_after_start(machine, 1.0, other=0)
     try:
-        assert clock.phase(p, 1.0, own_cores=1, other_cores=0) == 1
+        assert threads == 1
     finally:
         p.restore()
+
+
+def test_the_count_is_recorded_and_a_resumed_run_keeps_it(tmp_path, monkeypatch):
+    import json
+
+    from safetensors import safe_open
+
+    import spacerl
+
+    for v in trainer_mod.THREAD_ENV_VARS:
+        monkeypatch.delenv(v, raising=False)
+    spacerl.train("PointCircle", algo="trpo", run_dir=tmp_path / "r", updates=1, batch_size=400, progress=False)
+    with safe_open(str(tmp_path / "r" / "checkpoint.safetensors"), "pt") as f:
+        state = json.loads(f.metadata()["spacerl"])["state"]
+    assert state["torch_threads"] in range(1, trainer_mod.usable_cores() + 1)
+    fixed = []
+    real_fix = ThreadPolicy.fix
+    monkeypatch.setattr(ThreadPolicy, "fix", lambda self, n: (fixed.append(n), real_fix(self, n)))
+    spacerl.train(run_dir=tmp_path / "r", resume=True, updates=2, progress=False)
+    assert fixed == [state["torch_threads"]]
