@@ -92,7 +92,13 @@ class StackedMLPCritic(nn.Module):
             for start in range(0, n, minibatch):
                 idx = perm[start:start + minibatch]
                 rows = obs[idx] if isinstance(obs, torch.Tensor) else obs[idx.numpy()]
-                loss = ((self._normalised(as_float_tensor(rows, device)) - z[:, idx]) ** 2).mean()
+                if self.trunks is not None and rows.dtype == np.uint8:
+                    # pixels go in as uint8: the trunks' scaling makes the float32 frames in the same
+                    # pass, with the same values as converting them first
+                    rows = torch.as_tensor(rows, device=device)
+                else:
+                    rows = as_float_tensor(rows, device)
+                loss = ((self._normalised(rows) - z[:, idx]) ** 2).mean()
                 optimizer.zero_grad(set_to_none=True)
                 (loss * z.shape[0]).backward()
                 optimizer.step()

@@ -128,3 +128,12 @@ def test_cnn_critics_share_their_input_and_equal_each_trunk_alone():
         if i < len(critic.weights) - 1:
             h = torch.tanh(h)
     assert torch.equal(critic._normalised(obs), h.squeeze(-1))
+
+
+def test_cnn_critics_take_uint8_frames_with_the_values_of_float_frames():
+    from spacerl.critics import StackedMLPCritic
+
+    torch.manual_seed(0)
+    critic = StackedMLPCritic(40 * 40 * 3, hidden=(16,), obs_shape=(40, 40, 3))
+    frames = torch.randint(0, 256, (9, 40, 40, 3), dtype=torch.uint8)
+    assert torch.equal(critic._normalised(frames), critic._normalised(frames.float()))
