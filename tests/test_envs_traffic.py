@@ -330,8 +330,8 @@ def test_grid_task_steps_one_copy_per_worker_and_a_killed_worker_costs_nothing(c
     killed = sample(spec.make_vec(3, horizon=20), kill_at=27)
     assert "worker 1" in capfd.readouterr().err
     np.testing.assert_array_equal(killed, clean)
-    one = sample(spec.make_vec(3, workers=1, horizon=20))  # one process: two of the copies on TraCI
-    np.testing.assert_allclose(one, clean, atol=1e-9)
+    with pytest.raises(SpaceRLError, match="own worker process"):  # one process for all copies: refused (aadcc5c)
+        spec.make_vec(3, workers=1, horizon=20)
 
 
 class CrashingGrid(GridEnv):
@@ -449,13 +449,15 @@ def _mean(task: str, kind: str, obs: np.ndarray) -> np.ndarray:
         return baseline.distribution(torch.as_tensor(obs, dtype=torch.float32)).mode().numpy()
 
 
-@pytest.mark.parametrize("kind,green", [("cost", 4), ("near", 4), ("reward", 5)])
-def test_grid_baselines_are_fixed_time_cycles(kind, green):
-    obs = np.zeros((12, 156))
-    for t in range(12):
-        obs[t, 144:148] = [t, t + 1, max(t - 1, 0), t]  # seconds since each light's last change
+@pytest.mark.parametrize("kind,main,side", [("cost", 4, 1), ("near", 4, 1), ("reward", 20, 4)])
+def test_grid_baselines_are_axis_weighted_cycles(kind, main, side):
+    obs = np.zeros((2 * 24, 156))
+    for k in range(48):
+        t, horizontal = k % 24, k // 24
+        obs[k, 144:148] = [t, t + 1, max(t - 1, 0), t]  # seconds since each light's last change
+        obs[k, 148:152] = horizontal  # each light's direction (1: the horizontal main roads' green)
     mean = _mean("Grid", kind, obs)
-    want = np.where(obs[:, 144:148] >= green, 1.0, -1.0)
+    want = np.where(obs[:, 144:148] >= np.where(obs[:, 148:152] > 0.5, main, side), 1.0, -1.0)
     assert np.all(np.sign(mean) == want)
     assert np.all(np.abs(mean) > 1.5)  # saturated: the switch decision is clear
 
