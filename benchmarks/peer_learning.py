@@ -577,6 +577,9 @@ def report(args) -> int:
                 first=[first_return(r) for r in done], final=finals,
                 final_mean=float(np.mean(finals)) if finals else None,
                 final_std=float(np.std(finals, ddof=1)) if len(finals) > 1 else None,
+                eval_sampled=[float(np.mean(r["final_eval"]["sampled"])) if "final_eval" in r else None for r in done],
+                eval_deterministic=[float(np.mean(r["final_eval"]["deterministic"])) if "final_eval" in r else None
+                                    for r in done],
                 wall_s=[r.get("wall_s") for r in done],
                 loads=[[c["load_at_start"][0] for c in r["chunks"]] for r in done],
                 steps=[r["steps_done"] for r in done])
@@ -609,9 +612,18 @@ def _fmt(x):
     return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:,.0f}"
 
 
+def _mean_std(values) -> str:
+    v = [x for x in values if x is not None]
+    if not v:
+        return "–"
+    missing = f" (n={len(v)})" if len(v) < len(values) else ""
+    return f"{np.mean(v):,.0f} ± {np.std(v, ddof=1):,.0f}{missing}" if len(v) > 1 else f"{v[0]:,.0f}{missing}"
+
+
 def table(summary: dict) -> str:
-    rows = ["| task | run | seeds | first 10 episodes | last 10% of steps: mean ± std over seeds (per seed) | "
-            "wall s per run (load at start) |", "|---|---|---|---|---|---|"]
+    rows = ["| task | run | seeds | first 10 episodes | training episodes in the last 10% of steps: mean ± std over "
+            "seeds (per seed) | final policy, 10 episodes, sampled / mean action: mean ± std over seeds | "
+            "wall s per run (load at chunk starts) |", "|---|---|---|---|---|---|---|"]
     for task, groups in summary.items():
         for name, g in groups.items():
             per_seed = ", ".join(_fmt(v) for v in g["final"])
@@ -620,7 +632,8 @@ def table(summary: dict) -> str:
             first = _fmt(float(np.mean(g["first"]))) if g["first"] else "–"
             partial = f" (+ partial: {g['seeds_partial']})" if g["seeds_partial"] else ""
             rows.append(f"| {task} | {name} | {len(g['final'])}{partial} | {first} | {_fmt(g['final_mean'])}{std} "
-                        f"({per_seed}) | {walls} |")
+                        f"({per_seed}) | {_mean_std(g['eval_sampled'])} / {_mean_std(g['eval_deterministic'])} | "
+                        f"{walls} |")
     return "\n".join(rows)
 
 

@@ -54,4 +54,4 @@ def test_spacerl_settings_are_a_valid_config_with_the_shared_values():
 def test_final_return_takes_the_episodes_of_the_last_tenth_of_the_steps():
     rec = dict(steps_done=1000, episodes=[[100, 1.0, 100], [899, 2.0, 100], [901, 4.0, 2], [1000, 6.0, 99]])
     assert peer.final_return(rec) == 5.0
-    assert np.allclose(peer.binned(rec, np.array([0, 500, 1000.5])), [1.5, 4.0])
+    assert np.allclose(peer.binned(rec, np.array([0, 500, 1000.5])), [1.0, 4.0])
