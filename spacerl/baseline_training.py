@@ -37,7 +37,7 @@ KIND_SETTINGS = {
 DIVERGENCE_EPISODES = 10
 DIVERGENCE_SEED = 0
 #: the info keys :func:`record_divergence` writes
-DIVERGENCE_KEYS = ("J_D", "J_D_std", "J_D_per_step", "J_D_episodes", "J_D_seed", "J_D_command")
+DIVERGENCE_KEYS = ("J_D", "J_D_std", "J_D_per_step", "J_D_episodes", "J_D_seed", "J_D_measured_by")
 
 
 def measure_divergence(baseline, task: str, episodes: int = DIVERGENCE_EPISODES, seed: int = DIVERGENCE_SEED,
@@ -104,7 +104,7 @@ def record_divergence(path: str | Path, task: str | None = None, episodes: int =
     if not task:
         raise SpaceRLError(f"{path} records no task: pass --task")
     measured = measure_divergence(str(path), task, episodes=episodes, seed=seed)
-    info = {**info, **measured, "J_D_command": divergence_command(task, episodes, seed, path.name)}
+    info = {**info, **measured, "J_D_measured_by": divergence_command(task, episodes, seed, path.name)}
     save_policy(path, policy, **info)
     return info
 

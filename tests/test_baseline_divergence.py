@@ -79,7 +79,7 @@ def test_record_divergence_writes_the_info_and_keeps_the_weights(tmp_path):
     info = record_divergence(f, episodes=4, seed=1)
     after, stored = load_policy(f)
     assert stored == info and {k: stored[k] for k in info0} == info0
-    assert stored["J_D_episodes"] == 4 and stored["J_D_seed"] == 1 and "--episodes 4 --seed 1" in stored["J_D_command"]
+    assert stored["J_D_episodes"] == 4 and stored["J_D_seed"] == 1 and "--episodes 4 --seed 1" in stored["J_D_measured_by"]
     for (k, a), b in zip(before.state_dict().items(), after.state_dict().values()):
         assert torch.equal(a, b), k
 
