@@ -50,7 +50,7 @@ def main() -> None:
             data = [(p, rows(p)) for p in runs]
             data = [(p, r) for p, r in data if r]
             if not data:
-                out.append(f"| {task} | {algo} | none finished | | | | | | {ref} |")
+                out.append(f"| {task} | {algo} | none run | | | | | | {ref} |")
                 continue
             init_r = np.array([float(r[0]["return_discounted"]) for _, r in data])
             init_c = np.array([float(r[0]["cost"]) for _, r in data])
@@ -58,10 +58,10 @@ def main() -> None:
             fin_c = np.array([float(r[-1]["cost"]) for _, r in data])
             done = ", ".join(f"{p.name.rsplit('-', 1)[1]} ({len(r)}/{TARGET[task]})" for p, r in data)
             std = fin_r.std()
-            gap = (fin_r.mean() - init_r.mean()) / std if std > 0 else float("inf")
+            gap = f"{(fin_r.mean() - init_r.mean()) / std:.1f}" if len(data) > 1 and std > 0 else "n/a (one seed)"
             out.append(f"| {task} | {algo} | {done} | {init_r.mean():.1f} ± {init_r.std():.1f} | "
                        f"{init_c.mean():.1f} ± {init_c.std():.1f} | {fin_r.mean():.1f} ± {fin_r.std():.1f} | "
-                       f"{fin_c.mean():.1f} ± {fin_c.std():.1f} | {gap:.1f} | {ref} |")
+                       f"{fin_c.mean():.1f} ± {fin_c.std():.1f} | {gap} | {ref} |")
             for p, r in data:
                 per_run.append(f"| {p.name} | {len(r)} | {float(r[0]['return_discounted']):.1f} | "
                                f"{float(r[0]['cost']):.1f} | {float(r[-1]['return_discounted']):.1f} | "
