@@ -432,9 +432,15 @@ def step_check(args) -> int:
     torch.set_num_threads(1)
     env = DummyVecEnv([lambda: gym.make(args.task)])
     model = TRPO("MlpPolicy", env, seed=args.seed, device="cpu", verbose=0, **sb3_settings())
-    names = ["mlp_extractor.policy_net.0.weight", "mlp_extractor.policy_net.0.bias",
-             "mlp_extractor.policy_net.2.weight", "mlp_extractor.policy_net.2.bias", "action_net.weight",
-             "action_net.bias", "log_std"]  # spacerl's parameter order
+    # spacerl's parameter names -> sb3-contrib's
+    sb3_name = {"log_std": "log_std", "mean_net.0.weight": "mlp_extractor.policy_net.0.weight",
+                "mean_net.0.bias": "mlp_extractor.policy_net.0.bias",
+                "mean_net.2.weight": "mlp_extractor.policy_net.2.weight",
+                "mean_net.2.bias": "mlp_extractor.policy_net.2.bias", "mean_net.4.weight": "action_net.weight",
+                "mean_net.4.bias": "action_net.bias"}
+    obs_dim, act_dim = env.observation_space.shape[0], env.action_space.shape[0]
+    policy = GaussianMLPPolicy(obs_dim, act_dim, SHARED["hidden"], "tanh", 0.0)
+    names = [sb3_name[n] for n, _ in policy.named_parameters()]  # in the order of policy.parameters()
     captured = {}
     train = model.train
 
@@ -454,8 +460,6 @@ def step_check(args) -> int:
     model.train = capturing_train
     model.learn(total_timesteps=args.updates * SHARED["n_steps"])
 
-    obs_dim, act_dim = captured["obs"].shape[1], captured["actions"].shape[1]
-    policy = GaussianMLPPolicy(obs_dim, act_dim, SHARED["hidden"], "tanh", 0.0)
     params = list(policy.parameters())
     with torch.no_grad():
         for p, v in zip(params, captured["before"]):
