@@ -45,8 +45,7 @@ from spacerl.config import TrainConfig
 from spacerl.critics import build_critic, numpy_values
 from spacerl.distributions import Distribution
 from spacerl.errors import SpaceRLError
-from spacerl.fisher import (flat_grad, make_fisher_vector_product, make_gaussian_fisher_vector_product,
-                            supports_jvp_fisher)
+from spacerl.fisher import flat_grad, make_fisher_vector_product, make_gaussian_fisher_vector_product, supports_jvp_fisher
 from spacerl.logger import RunLogger
 from spacerl.policies import Policy, policy_for_spaces
 from spacerl.sampling import Batch, Sampler, batch_generator, batch_seeds, plan_sampling
