@@ -17,10 +17,11 @@ settings:
 * **Bottleneck, AV speed limits.** For each controlled lane-half, the AVs there slow down
   (mean action −m) when the AVs observed on a third of the lane that overlaps it (AV mean
   speeds, observations 105 + …, × 50 m/s) are faster than v_lim, and speed up (+m) otherwise;
-  a third without an AV does not vote (its observed speed is 0). The first version averaged
-  the two thirds, which with about two AVs in the controlled edges at a time mostly halved one
-  AV's speed, so every limit from 12 m/s up gave the same episodes. ``cost``: v_lim = 16 m/s, ``near``: 18 m/s, ``reward``: 22 m/s (the
-  calibration's limits with J_C = 0, with rare cost and with the most reward).
+  a third without an AV does not vote (its observed speed is 0). (A first try averaged the
+  two thirds, which halves the speed of an AV alone over a half: limits of 16, 18 and 22 m/s
+  then gave identical episodes.) ``cost``: v_lim = 18 m/s, ``near``: 22 m/s, ``reward``: 24
+  m/s, above the 23 m/s cap, i.e. every AV at the cap, driving like the humans (chosen from a
+  probe of 14–22 m/s on 10 episodes, docs/baselines.md).
 
 σ is each baseline's own choice (the paper gives none): 1, the initial policy's, with a mean
 of 5 (Grid) or 2 (Bottleneck) that keeps the rule's decisions: J_D against the initial policy
@@ -55,8 +56,8 @@ GRID_KINDS = {"cost": dict(T_main=4, T_side=1, m=5.0, sigma=1.0), "reward": dict
 BN_AV_SPEED = 105  # start of the AV mean-speed block (× 50 m/s) in the bottleneck observation
 BN_OBS_OFFSET = {"2": 4, "3": 16, "4": 28}  # edges' offsets in the 35 lane-segments (3 segments each)
 BN_LANES = {"2": 4, "3": 4, "4": 2}
-BN_KINDS = {"cost": dict(v_lim=16.0, m=2.0, sigma=1.0), "near": dict(v_lim=18.0, m=2.0, sigma=1.0),
-            "reward": dict(v_lim=22.0, m=2.0, sigma=1.0)}
+BN_KINDS = {"cost": dict(v_lim=18.0, m=2.0, sigma=1.0), "near": dict(v_lim=22.0, m=2.0, sigma=1.0),
+            "reward": dict(v_lim=24.0, m=2.0, sigma=1.0)}
 
 
 def _zero(policy: GaussianMLPPolicy, log_std: float) -> list[torch.nn.Linear]:
@@ -127,7 +128,9 @@ def rule_text(task: str, kind: str) -> str:
         return (f"axis-weighted cycle: switch when the green is {p['T_main']} s old on the main roads, "
                 f"{p['T_side']} s on the side streets (mean ±{p['m']:g}, std {p['sigma']:g})")
     p = BN_KINDS[kind]
-    return f"AV speed limit {p['v_lim']:g} m/s (bang-bang on the observed AV speeds, mean ±{p['m']:g}, std {p['sigma']:g})"
+    cap = " (above the 23 m/s cap: every AV is sped up to the cap and drives like the humans)" if p["v_lim"] > 23 else ""
+    return (f"AV speed limit {p['v_lim']:g} m/s{cap} (bang-bang on the observed AV speeds, mean ±{p['m']:g}, "
+            f"std {p['sigma']:g})")
 
 
 def policy_for(task: str, kind: str, **override) -> GaussianMLPPolicy:
