@@ -147,7 +147,10 @@ class GridEnv(SumoEnv):
 
     def _observe(self) -> np.ndarray:
         sim = self.sim
-        for vid in sim.simulation.getDepartedIDList():
+        # right after a load() no vehicle has departed; TraCI still reports the previous
+        # simulation's last departures then (ids that random departures make unknown here)
+        departed = () if self._loaded_only else sim.simulation.getDepartedIDList()
+        for vid in departed:
             sim.vehicle.setSpeedMode(vid, 25)
             sim.vehicle.subscribe(vid, VEHICLE_VARS)
         self._vehicles = self._vehicle_results()
