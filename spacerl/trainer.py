@@ -270,7 +270,8 @@ class Trainer:
                     self.save()
                 bar.set_postfix(J_R=f"{row['return_discounted']:.3g}", J_C=f"{row['cost']:.3g}",
                                 J_D=f"{row['divergence']:.3g}", refresh=False)
-                bar.update(1)  # draws the bar with this update's values
+                bar.update(1)
+                bar.refresh()  # every update drawn with its own values (update() skips draws within mininterval)
                 if on_update is not None:
                     on_update(row)
         finally:
