@@ -13,8 +13,8 @@ pytest.importorskip("libsumo")
 
 from spacerl.config import TABLE1  # noqa: E402
 from spacerl.envs.traffic import controllers as C  # noqa: E402
-from spacerl.envs.traffic.bottleneck import BottleneckEnv  # noqa: E402
 from spacerl.envs.traffic.bottleneck import FIRST_VERSION as BN_FIRST  # noqa: E402
+from spacerl.envs.traffic.bottleneck import BottleneckEnv  # noqa: E402
 from spacerl.envs.traffic.grid import FIRST_VERSION as GRID_FIRST  # noqa: E402
 from spacerl.envs.traffic.grid import GridEnv  # noqa: E402
 
