@@ -6,6 +6,8 @@
 set -u
 cd "$(dirname "$0")/../.."
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
+# the job queue: the machine's own cpuslot if installed, else the repository's copy (a new machine has none installed)
+cpuslot() { if type -P cpuslot >/dev/null; then command cpuslot "$@"; else scripts/cpuslot "$@"; fi; }
 R="cpuslot python benchmarks/peer_learning.py run"
 # the grid: Hopper-v5 and HalfCheetah-v5 (300,000 steps), Ant-v5 (1,000,000), seeds 0-2, both libraries
 for task in Hopper-v5 HalfCheetah-v5; do for seed in 0 1 2; do for lib in spacerl sb3; do

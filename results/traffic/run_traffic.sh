@@ -11,6 +11,8 @@ set -u
 cd "$(dirname "$0")/../.."
 . .venv/bin/activate
 export OMP_NUM_THREADS=1
+# the job queue: the machine's own cpuslot if installed, else the repository's copy (a new machine has none installed)
+cpuslot() { if type -P cpuslot >/dev/null; then command cpuslot "$@"; else scripts/cpuslot "$@"; fi; }
 if [ -n "${SPACERL_SNAPSHOT:-}" ]; then export PYTHONPATH="$SPACERL_SNAPSHOT"; fi
 GRID_ARGS="--env-arg inflow=700 --env-arg side_inflow=150 --env-arg departures=random"
 BN_ARGS="--env-arg inflow=1600 --env-arg car_following=idm --env-arg av_start_speed=10"
