@@ -276,6 +276,21 @@ def test_options_grid_and_methods_filter(capsys, tmp_path):
     assert rc == 2 and err.startswith("error:") and "spcae" in err and "Traceback" not in err
 
 
+def test_learning_grid_shares_pcpo_with_fig10_and_runs_trpo():
+    """The "learning" grid (issue 26) is the two reference learners: its PCPO run is fig10's (one
+    run directory serves both), its TRPO is the reward-only learner without a baseline, and at
+    the study budget both take Table 1's number of updates on every task."""
+    from spacerl.config import TABLE1
+
+    learning = expand("learning", ["PointCircle", "Grid"], 3, "study")
+    assert sorted({s.algo for s in learning}) == ["pcpo", "trpo"] and len(learning) == 2 * 2 * 3
+    fig10_pcpo = {s.run_id for s in expand("fig10", ["PointCircle", "Grid"], 3, "study", algos=["pcpo"])}
+    assert {s.run_id for s in learning if s.algo == "pcpo"} == fig10_pcpo
+    assert all(s.baseline is None for s in learning)
+    assert {(s.task, s.updates) for s in learning} == {(t, TABLE1[t].updates) for t in ("PointCircle", "Grid")}
+    assert "learning" not in EXPERIMENTS
+
+
 def test_methods_filter_runs_and_claims_script_accounts_for_the_projection(tmp_path):
     """fig10 with --methods space,pcpo runs only those two; scripts/claims.py then reports, run by
     run, in how many updates SPACE's divergence projection acted, matching the run's ν_a column."""

@@ -19,8 +19,10 @@ from spacerl.tasks import TASKS
 
 EXPERIMENTS = ("fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "table2")
 #: Grids beyond the paper (not part of ``all``): "options" is SPACE guided by the figure
-#: baseline with each of the settings the paper leaves open (docs/algorithms.md, issue 14).
-BEYOND_PAPER = ("options",)
+#: baseline with each of the settings the paper leaves open (docs/algorithms.md, issue 14);
+#: "learning" is the two reference learners, TRPO (reward only) and PCPO, which say whether a
+#: budget lets a task be learnt at all (issue 26). Its PCPO runs are fig10's (the same run ids).
+BEYOND_PAPER = ("options", "learning")
 
 #: Budgets: "paper" is Table 1's (updates and batch size per task); "quick" is, per task, what
 #: lets one figure's grid of 5 seeds (fig10: 35 runs) finish in about an hour on a 2-core
@@ -111,6 +113,8 @@ def _methods(name: str, task: str) -> list[Method]:
                 Method("SPACE, 2-norm projection", "space", base, {"projection": "l2"})]
     if name == "fig15":
         return [Method(f"SPACE, h_D^0 = {h:g}", "space", base, {"hd0": float(h)}) for h in (1, 5, 25)]
+    if name == "learning":
+        return [Method("PCPO", "pcpo"), Method("TRPO (reward only)", "trpo")]
     if name == "options":  # beyond the paper: what it leaves open about the baseline's σ and the step
         preset = TABLE1[task]
         return [space,

@@ -1,0 +1,48 @@
+#!/usr/bin/env bash
+# The commands that produce results/study: every task at the study budget (Table 1's number of
+# updates with a smaller batch; README's budget table), seeds 0-2 of every grid first so that a
+# partial grid is already a 3-seed answer (issues 26 and 27). Every command is resumable:
+# finished runs are skipped, interrupted ones resumed from their committed checkpoints, so
+# re-running this script on any machine continues where it stopped. Two runs at a time, one
+# torch thread each. With SPACERL_SNAPSHOT=DIR the runs import spacerl from DIR (`git archive`
+# of a commit), so that edits in a working tree cannot change a grid half-way.
+#   bash results/run_study.sh [STAGE...]   (default: every stage, in order)
+set -uo pipefail
+cd "$(dirname "$0")/.."
+if [ -f .venv/bin/activate ]; then . .venv/bin/activate; fi
+export OMP_NUM_THREADS=1
+if [ -n "${SPACERL_SNAPSHOT:-}" ]; then export PYTHONPATH="$SPACERL_SNAPSHOT"; fi
+E="python -m spacerl.cli experiment"
+W="--workers 2 --budget study"
+stage() {
+  case "$1" in
+    # issue 26's evidence: the reference learners, TRPO (reward only) and PCPO, 3 seeds
+    point-learning) $E learning --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
+    # the question the budget rests on: the same samples as 200 updates of 50,000 (point circle's PCPO)
+    pc-batch) $E learning --tasks PointCircle --methods pcpo --seeds 3 $W --updates 200 --batch-size 50000 \
+                --out results/study/pc-batch-50000 ;;
+    # issue 27: SPACE (pi_B^cost) against PCPO, dynamic against fixed h_D, seeds 0-2
+    point-space) for fig in fig10 fig12; do
+                   $E "$fig" --tasks PointCircle,PointGather --methods space,pcpo --seeds 3 $W --out results/study
+                 done ;;
+    bottleneck) $E learning --tasks Bottleneck --seeds 3 $W --out results/study
+                for fig in fig10 fig12; do
+                  $E "$fig" --tasks Bottleneck --methods space,pcpo --seeds 3 $W --out results/study
+                done ;;
+    grid) $E learning --tasks Grid --seeds 3 $W --out results/study
+          for fig in fig10 fig12; do $E "$fig" --tasks Grid --methods space,pcpo --seeds 3 $W --out results/study; done ;;
+    ant) for task in AntGather AntCircle; do
+           $E learning --tasks "$task" --seeds 3 $W --out results/study
+           for fig in fig10 fig12; do $E "$fig" --tasks "$task" --methods space,pcpo --seeds 3 $W --out results/study; done
+         done ;;
+    car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study
+                for fig in fig10 fig12; do $E "$fig" --tasks CarRacing --methods space,pcpo --seeds 3 $W --out results/study; done ;;
+    *) echo "error: unknown stage $1" >&2; return 2 ;;
+  esac
+}
+stages=("$@")
+if [ ${#stages[@]} -eq 0 ]; then stages=(point-learning pc-batch point-space bottleneck grid ant car-racing); fi
+for s in "${stages[@]}"; do
+  echo "$(date -u +%FT%H:%M) stage $s"
+  stage "$s" || echo "$(date -u +%FT%H:%M) stage $s ended rc=$?"
+done
