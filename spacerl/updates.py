@@ -53,6 +53,7 @@ __all__ = [
     "pcpo_step",
     "cpo_step",
     "space_step",
+    "HD_RULES",
     "next_h_d",
     "conjugate_gradient",
 ]
@@ -460,20 +461,46 @@ def cpo_step(g, F, delta, c, d, *, eps=DEFAULT_EPS, cg_iters=None, cg_tol=None, 
     return result((finv_g - nu * finv_c) / lam, "constrained" if nu > 0 else "unconstrained", lam=lam, nu=nu)
 
 
-def next_h_d(h_d, j_c, j_c_prev, j_r, j_r_prev, h_c, scale=10.0):
+#: The rules for h_D^{k+1} (``hd_rule``); all but "paper" are beyond the paper (docs/algorithms.md).
+HD_RULES = ("paper", "cost_ratio", "jd_growth")
+
+
+def next_h_d(h_d, j_c, j_c_prev, j_r, j_r_prev, h_c, scale=10.0, rule="paper", j_d=None, h_d0=None, growth=0.1):
     """The practical rule of Lemma 4.1 for the divergence threshold h_D^{k+1}.
 
-    If J_C(π^k) > J_C(π^{k−1}) or J_R(π^k) < J_R(π^{k−1}):  h_D^{k+1} = h_D^k + scale·(J_C(π^k) − h_C)²;
+    It acts when the learner got worse: J_C(π^k) > J_C(π^{k−1}) or J_R(π^k) < J_R(π^{k−1});
     otherwise h_D^{k+1} = h_D^k. ``j_c_prev``/``j_r_prev`` may be ``None`` at the first update
-    (no previous policy): h_D is then unchanged.
+    (no previous policy): h_D is then unchanged. When it acts, by ``rule``:
+
+    * ``"paper"``: h_D^{k+1} = h_D^k + scale·(J_C − h_C)² (the increment has the cost's units squared);
+    * ``"cost_ratio"`` (beyond the paper): h_D^{k+1} = h_D^k + scale·h_D^0·ρ², ρ = (J_C − h_C)/(|J_C| + |h_C|)
+      (ρ = 0 when both are 0): the same in every cost unit, and at most scale·h_D^0 per update;
+    * ``"jd_growth"`` (beyond the paper): h_D^{k+1} = max(h_D^k, (1 + growth)·J_D^k): the set is widened
+      to just beyond where the learner is, in the divergence's own units, whatever J_C − h_C is.
     """
     h_d = _check_scalar(h_d, "h_d")
     j_c, j_r, h_c = _check_scalar(j_c, "j_c"), _check_scalar(j_r, "j_r"), _check_scalar(h_c, "h_c")
     scale = _check_scalar(scale, "scale")
     if scale < 0:
         raise ValueError(f"scale must be non-negative, got {scale}")
+    if rule not in HD_RULES:
+        raise ValueError(f"unknown h_D rule {rule!r}; choose one of {', '.join(HD_RULES)}")
     if j_c_prev is None or j_r_prev is None:
         return h_d
+    j_c_prev, j_r_prev = _check_scalar(j_c_prev, "j_c_prev"), _check_scalar(j_r_prev, "j_r_prev")
+    if not (j_c > j_c_prev or j_r < j_r_prev):
+        return h_d
+    if rule == "paper":
+        return h_d + scale * (j_c - h_c) ** 2
+    if rule == "cost_ratio":
+        h_d0 = _check_scalar(h_d0, "h_d0")
+        denom = abs(j_c) + abs(h_c)
+        ratio = (j_c - h_c) / denom if denom > 0 else 0.0
+        return h_d + scale * h_d0 * ratio ** 2
+    j_d, growth = _check_scalar(j_d, "j_d"), _check_scalar(growth, "growth")
+    if growth < 0:
+        raise ValueError(f"growth must be non-negative, got {growth}")
+    return max(h_d, (1.0 + growth) * j_d)
     j_c_prev, j_r_prev = _check_scalar(j_c_prev, "j_c_prev"), _check_scalar(j_r_prev, "j_r_prev")
     if j_c > j_c_prev or j_r < j_r_prev:
         return h_d + scale * (j_c - h_c) ** 2

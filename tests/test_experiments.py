@@ -291,6 +291,19 @@ def test_learning_grid_shares_pcpo_with_fig10_and_runs_trpo():
     assert "learning" not in EXPERIMENTS
 
 
+def test_candidates_grid_holds_options_and_new_h_d_rules_with_distinct_runs():
+    """Issue 28's candidates: the paper's SPACE (fig10's run), the options grid's three settings
+    (their runs) and the h_D rules beyond the paper alone and combined — one run each, all SPACE."""
+    cands = expand("candidates", ["PointGather"], 1, "study")
+    ids = [s.run_id for s in cands]
+    assert len(ids) == len(set(ids)) == 9 and {s.algo for s in cands} == {"space"}
+    assert set(ids) >= {s.run_id for s in expand("options", ["PointGather"], 1, "study")}
+    assert ids[0] == expand("fig10", ["PointGather"], 1, "study", algos=["space"])[0].run_id
+    rules = [s.settings.get("hd_rule", "paper") for s in cands]
+    assert rules.count("cost_ratio") == 2 and rules.count("jd_growth") == 3
+    assert any("hd_rulejd_growth" in i for i in ids)  # the id says what differs
+
+
 def test_methods_filter_runs_and_claims_script_accounts_for_the_projection(tmp_path):
     """fig10 with --methods space,pcpo runs only those two; scripts/claims.py then reports, run by
     run, in how many updates SPACE's divergence projection acted, matching the run's ν_a column."""

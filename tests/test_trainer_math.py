@@ -200,6 +200,26 @@ def test_h_d_of_a_run_follows_the_rule_on_its_logged_j_c_and_j_r(tmp_path):
     assert 0 < grew < len(rows) - 2
 
 
+@pytest.mark.parametrize("rule", ["cost_ratio", "jd_growth"])
+def test_h_d_of_a_run_follows_a_rule_beyond_the_paper(tmp_path, rule):
+    """With ``hd_rule`` set, the logged h_D follows that rule on the run's own J_C, J_R and J_D."""
+    run = tmp_path / "run"
+    spacerl.train(FIXED, algo="space", baseline=HeuristicBaseline(lambda o: np.full((len(o), 1), BASE_MEAN), 1),
+                  run_dir=run, updates=8, batch_size=500, gamma=1.0, h_c=0.0, hd0=1.0, progress=False,
+                  hd_rule=rule, hd_growth=0.25)
+    with open(run / "progress.csv", newline="") as f:
+        rows = list(csv.DictReader(f))
+    h_d, j_d = [float(r["h_d"]) for r in rows], [float(r["divergence"]) for r in rows]
+    j_c, j_r = [float(r["cost"]) for r in rows], [float(r["return_discounted"]) for r in rows]
+    grew = 0
+    for k in range(1, len(rows) - 1):
+        expected = next_h_d(h_d[k], j_c[k], j_c[k - 1], j_r[k], j_r[k - 1], 0.0, 10.0, rule=rule, j_d=j_d[k],
+                            h_d0=1.0, growth=0.25)
+        assert h_d[k + 1] == pytest.approx(expected, rel=1e-12), k
+        grew += expected > h_d[k]
+    assert grew > 0
+
+
 # --- the line search ---------------------------------------------------------------------------------
 
 

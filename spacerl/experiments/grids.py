@@ -22,7 +22,8 @@ EXPERIMENTS = ("fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "table2")
 #: baseline with each of the settings the paper leaves open (docs/algorithms.md, issue 14);
 #: "learning" is the two reference learners, TRPO (reward only) and PCPO, which say whether a
 #: budget lets a task be learnt at all (issue 26). Its PCPO runs are fig10's (the same run ids).
-BEYOND_PAPER = ("options", "learning")
+#: "candidates" is every SPACE configuration beyond the paper that issue 28's selection compares.
+BEYOND_PAPER = ("options", "learning", "candidates")
 
 #: Budgets: "paper" is Table 1's (updates and batch size per task); "quick" is, per task, what
 #: lets one figure's grid of 5 seeds (fig10: 35 runs) finish in about an hour on a 2-core
@@ -59,7 +60,8 @@ BUDGETS = {
 #: Settings newer than the first committed runs, with the value that reproduces those runs
 #: ("auto": the task decides). Left out of a run's id at that value, so ids stay stable.
 SETTINGS_ADDED_LATER = {"network": "auto", "sampling": "auto", "env_kwargs": None, "divergence": "kl",
-                        "max_divergence_kl": None, "baseline_log_std": None}
+                        "max_divergence_kl": None, "baseline_log_std": None,
+                        "hd_rule": "paper", "hd_growth": 0.1}
 TABLE2_UPDATES = 5  # Table 2 times a few updates at the paper's batch size
 #: Tasks whose environment's default settings changed after runs were committed, with a name
 #: of the current settings that enters their runs' ids, so that a run directory made under the
@@ -115,6 +117,18 @@ def _methods(name: str, task: str) -> list[Method]:
         return [Method(f"SPACE, h_D^0 = {h:g}", "space", base, {"hd0": float(h)}) for h in (1, 5, 25)]
     if name == "learning":
         return [Method("PCPO", "pcpo"), Method("TRPO (reward only)", "trpo")]
+    if name == "candidates":  # issue 28: the configurations a recommended SPACE is chosen from
+        preset = TABLE1[task]
+        cap = {"max_divergence_kl": float(preset.delta)}
+        own_sigma = {"baseline_log_std": float(preset.init_log_std)}
+        return [space] + _methods("options", task)[1:] + [
+            Method("SPACE, h_D rule cost_ratio (beyond the paper)", "space", base, {"hd_rule": "cost_ratio"}),
+            Method("SPACE, h_D rule jd_growth (beyond the paper)", "space", base, {"hd_rule": "jd_growth"}),
+            Method("SPACE, cost_ratio + KL ≤ δ (beyond the paper)", "space", base, {"hd_rule": "cost_ratio", **cap}),
+            Method("SPACE, jd_growth + KL ≤ δ (beyond the paper)", "space", base, {"hd_rule": "jd_growth", **cap}),
+            Method("SPACE, jd_growth + π_B's log std (beyond the paper)", "space", base,
+                   {"hd_rule": "jd_growth", **own_sigma}),
+        ]
     if name == "options":  # beyond the paper: what it leaves open about the baseline's σ and the step
         preset = TABLE1[task]
         return [space,
