@@ -18,6 +18,8 @@ stage() {
   case "$1" in
     # issue 26's evidence: the reference learners, TRPO (reward only) and PCPO, 3 seeds
     point-learning) $E learning --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
+    # whether the ant learns at Table 1's delta and number of updates (issue 26): seed 0 of both learners first
+    ant-probe) $E learning --tasks AntCircle --seeds 1 $W --out results/study ;;
     # the question the budget rests on: the same samples as 200 updates of 50,000 (point circle's PCPO)
     pc-batch) $E learning --tasks PointCircle --methods pcpo --seeds 3 $W --updates 200 --batch-size 50000 \
                 --out results/study/pc-batch-50000 ;;
@@ -41,7 +43,7 @@ stage() {
   esac
 }
 stages=("$@")
-if [ ${#stages[@]} -eq 0 ]; then stages=(point-learning pc-batch point-space bottleneck grid ant car-racing); fi
+if [ ${#stages[@]} -eq 0 ]; then stages=(point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing); fi
 for s in "${stages[@]}"; do
   echo "$(date -u +%FT%H:%M) stage $s"
   stage "$s" || echo "$(date -u +%FT%H:%M) stage $s ended rc=$?"
