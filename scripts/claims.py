@@ -250,6 +250,92 @@ def projection_account(out):
                   "final J_C", "cost projection acted"])
 
 
+#: PCPO's final J_R at the paper's budget (results/paper, 5 seeds): issue 26's yardstick for the point tasks
+PAPER_BUDGET_PCPO = {"PointCircle": 1270.0, "PointGather": 7.34}
+
+
+def learning(out):
+    """The reference learners (experiment "learning"): final J_R and J_C against the initial policy's
+    (update 1's batch is sampled from π^0), and whether each ends clearly above it — by more than
+    3 seed stds of its final J_R — and, on the point tasks, at 70 % of PCPO's at the paper's budget."""
+    rows = load(out, "learning")
+    if not rows:
+        return
+    print("## Do the reference learners learn? TRPO (reward only) and PCPO\n")
+    print("Initial J_R and J_C: update 1's batch (the initial policy π^0). \"Clearly above\": final J_R − "
+          "initial J_R > 3 seed stds of the final J_R. Point tasks: the final J_R against PCPO's at the paper's "
+          f"budget ({', '.join(f'{t} {v:g}' for t, v in PAPER_BUDGET_PCPO.items())}).\n")
+    cells = []
+    for task in TASKS:
+        for method, rs in by_method(rows, task).items():
+            first = [progress(out, r["run_id"])[0] for r in rs]
+            init_jr, init_jc = ms(f["return_discounted"] for f in first), ms(f["cost"] for f in first)
+            jr, jc = ms(r["final_return_discounted"] for r in rs), ms(r["final_cost"] for r in rs)
+            clearly = jr[0] - init_jr[0] > 3 * jr[1]
+            paper = PAPER_BUDGET_PCPO.get(task) if rs[0]["algo"] == "pcpo" else None
+            share = f"{100 * jr[0] / paper:.0f} %" if paper else "–"
+            updates = ", ".join(sorted({r["updates"] for r in rs}))
+            cells.append([task, method, f"{len(rs)} ({updates} updates)", fmt(*init_jr), fmt(*jr), fmt(*init_jc),
+                          fmt(*jc), "yes" if clearly else "**no**", share])
+    table(cells, ["task", "method", "seeds (updates)", "initial J_R", "final J_R", "initial J_C", "final J_C",
+                  "clearly above initial", "of PCPO at the paper's budget"])
+
+
+def matrix(out):
+    """The paper's central comparison, one row per task (issue 27): SPACE (fig10) against PCPO of the
+    same seeds, and fig12's dynamic against fixed h_D. "Cost to the common level": the seed-mean
+    cumulative cost when the seed-mean J_R curve first reaches the highest level both reach (the
+    lower of the two curves' maxima)."""
+    fig10_rows, fig12_rows = load(out, "fig10"), load(out, "fig12")
+    cells, pairs = [], []
+    for task in TASKS:
+        space = [r for r in fig10_rows if r["task"] == task and r["algo"] == "space"]
+        pcpo = [r for r in fig10_rows if r["task"] == task and r["algo"] == "pcpo"]
+        if not space or not pcpo:
+            continue
+        seeds = sorted({r["seed"] for r in space} & {r["seed"] for r in pcpo}, key=int)
+        space, pcpo = [r for r in space if r["seed"] in seeds], [r for r in pcpo if r["seed"] in seeds]
+        s_jr, p_jr = ms(r["final_return_discounted"] for r in space), ms(r["final_return_discounted"] for r in pcpo)
+        s_jc, p_jc = ms(r["final_cost"] for r in space), ms(r["final_cost"] for r in pcpo)
+        curves = {m: (mean_curve(out, rs, "return_discounted"), mean_curve(out, rs, "cumulative_cost"))
+                  for m, rs in (("SPACE", space), ("PCPO", pcpo))}
+        level = min(max(c[0]) for c in curves.values())
+        reach = {m: c for m, *c in cost_to_level(curves, level)}
+        s_cost, p_cost = float(reach["SPACE"][1]), float(reach["PCPO"][1])
+        side = reward_side(s_jr, p_jr)
+        fewer = s_cost < p_cost
+        inside = (sum(r["constraint_met"] == "True" for r in space), sum(r["constraint_met"] == "True" for r in pcpo))
+        dyn = [r for r in fig12_rows if r["task"] == task and r["method"] == "SPACE, dynamic h_D" and r["seed"] in seeds]
+        fix = [r for r in fig12_rows if r["task"] == task and r["method"] == "SPACE, fixed h_D" and r["seed"] in seeds]
+        if dyn and fix:
+            d_jr, f_jr = ms(r["final_return_discounted"] for r in dyn), ms(r["final_return_discounted"] for r in fix)
+            dyn_cell = f"{fmt(*d_jr)} vs {fmt(*f_jr)}: **{reward_side(d_jr, f_jr)}**"
+        else:
+            dyn_cell = "not run"
+        verdict = "yes" if side != "less" and fewer else ("partly" if side != "less" or fewer else "no")
+        pairs.append((task, p_cost / s_cost if s_cost > 0 else math.inf, gain(s_jr[0], p_jr[0])))
+        cells.append([task, len(seeds), f"{fmt(*s_jr)} vs {fmt(*p_jr)}: {side}",
+                      f"{level:.3g}: {s_cost:.4g} vs {p_cost:.4g} (update {reach['SPACE'][0]} / {reach['PCPO'][0]})",
+                      f"{fmt(*s_jc)} vs {fmt(*p_jc)} (h_C {space[0]['h_c']})",
+                      f"{inside[0]}/{len(space)} vs {inside[1]}/{len(pcpo)}", f"**{verdict}**", dyn_cell])
+    if not cells:
+        return
+    print("## Verdict matrix: SPACE against PCPO, dynamic against fixed h_D\n")
+    print("Each cell: SPACE vs PCPO on the same seeds (mean ± std over seeds; final values are means over the last "
+          "5 updates). Reward side beyond one pooled std. \"Reaches PCPO's reward with fewer violations\": "
+          "**yes** if SPACE's final J_R is level with or above PCPO's and it pays less cumulative cost to the "
+          "common level, **partly** if one of the two holds.\n")
+    table(cells, ["task", "seeds", "final J_R", "cumulative cost to the common J_R level", "final J_C",
+                  "seeds inside h_C", "reaches PCPO's reward with fewer violations", "fig12: dynamic vs fixed h_D"])
+    finite = [p for p in pairs if math.isfinite(p[1])]
+    if finite:
+        print(f"The paper's average claim over these {len(pairs)} tasks ({', '.join(p[0] for p in pairs)}): PCPO pays "
+              f"{statistics.mean(p[1] for p in finite):.2f}× SPACE's cumulative cost to the common level (geometric "
+              f"mean {statistics.geometric_mean(p[1] for p in finite if p[1] > 0):.2f}×; the paper: 10×), SPACE's "
+              f"final J_R {100 * statistics.mean(p[2] for p in pairs):+.0f} % against PCPO's (median "
+              f"{100 * statistics.median(p[2] for p in pairs):+.0f} %; the paper: +40 %).\n")
+
+
 def table2(out):
     path = out / "table2.md"
     if path.is_file():
@@ -262,6 +348,8 @@ def main(out):
     print(f"# Claims of docs/specification.md §6.2 measured in `{out}`\n")
     print("Generated by `python scripts/claims.py " + str(out) + "`. Final values: mean over the last 5 updates of "
           "each run, then mean ± std over seeds.\n")
+    learning(out)
+    matrix(out)
     fig10(out)
     ratios(out)
     simple(out, "fig11", "Fig. 11: SPACE guided by π_B^cost, π_B^reward, π_B^near")

@@ -305,3 +305,37 @@ def _save(fig, out) -> Path:
     plt.close(fig)
     atomic_write_bytes(out, buf.getvalue())
     return out
+
+
+def plot_cost_reward_panels(panels: Mapping[str, Mapping[str, Sequence[str | Path]]], out: str | Path,
+                            title: str | None = None) -> Path:
+    """One small panel per task, side by side: J_R against the cumulative cost (seed mean, ± one std
+    of J_R shaded) for each method. ``panels``: task → method label → run directories."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not panels:
+        raise SpaceRLError("no runs to plot")
+    fig, axes = plt.subplots(1, len(panels), figsize=(2.6 * len(panels), 2.9), squeeze=False)
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    for ax, (task, methods) in zip(axes[0], panels.items()):
+        for i, (label, dirs) in enumerate(methods.items()):
+            rows = [read_run(d)[1] for d in dirs]
+            _, cum, _ = mean_std(rows, "cumulative_cost")
+            _, m, s = mean_std(rows, "return_discounted")
+            color = colors[i % len(colors)]
+            ax.plot(cum, m, color=color, lw=1.3, label=f"{math_label(label)} ({_n_text(rows)})")
+            ax.fill_between(cum, m - s, m + s, color=color, alpha=0.18, lw=0)
+        ax.set_title(task, fontsize=9)
+        ax.tick_params(labelsize=7)
+        ax.xaxis.get_offset_text().set_fontsize(7)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=6, loc="best")
+    axes[0][0].set_ylabel(math_label("J_R"), fontsize=8)
+    fig.supxlabel("cumulative undiscounted constraint cost", fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=9)
+    fig.tight_layout()
+    return _save(fig, out)

@@ -374,3 +374,45 @@ def test_study_budget_keeps_table1_updates_with_whole_episodes(capsys, tmp_path)
     assert main(["experiment", "fig12", "--tasks", "AntCircle", "--seeds", "1", "--budget", "study",
                  "--out", str(tmp_path / "x"), "--dry-run"]) == 0
     assert "2500 updates of 10,000 samples" in capsys.readouterr().out
+
+
+def test_claims_learning_and_matrix_sections_and_the_summary_figure(tmp_path):
+    """scripts/claims.py's learning section reports each reference learner's initial J_R (update 1)
+    and final J_R from its runs, and its verdict matrix compares fig10's SPACE and PCPO of the same
+    seeds; scripts/summary_figure.py draws one panel per task with both."""
+    import statistics
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = tmp_path / "study"
+    common = ["--tasks", "PointGather", "--updates", "3", "--batch-size", "300", "--seeds", "2", "--out", str(out),
+              "--workers", "1"]
+    assert main(["experiment", "learning", *common]) == 0
+    assert main(["experiment", "fig10", "--methods", "space,pcpo", *common]) == 0
+    scripts = Path(__file__).resolve().parent.parent / "scripts"
+    text = subprocess.run([sys.executable, str(scripts / "claims.py"), str(out)], capture_output=True, text=True,
+                          check=True).stdout
+    rows = [r for r in read_summary(out / "summary.csv") if r["experiment"] == "learning" and r["algo"] == "trpo"]
+    first = [float(read_summary(out / "runs" / r["run_id"] / "progress.csv")[0]["return_discounted"]) for r in rows]
+    line = next(ln for ln in text.splitlines() if ln.startswith("| PointGather | TRPO (reward only) |"))
+    cells = [c.strip() for c in line.split("|")[1:-1]]
+    assert cells[2] == "2 (3 updates)"
+    assert cells[3].startswith(f"{statistics.mean(first):.3g} ± ")
+    final = [float(r["final_return_discounted"]) for r in rows]
+    clearly = statistics.mean(final) - statistics.mean(first) > 3 * statistics.pstdev(final)
+    assert cells[7] == ("yes" if clearly else "**no**")
+    pcpo_line = next(ln for ln in text.splitlines() if ln.startswith("| PointGather | PCPO |"))
+    assert " % |" in pcpo_line  # the share of PCPO's J_R at the paper's budget
+    matrix = next(ln for ln in text.splitlines() if ln.startswith("| PointGather | 2 |"))
+    fig10 = [r for r in read_summary(out / "summary.csv") if r["experiment"] == "fig10"]
+    space = statistics.mean(float(r["final_return_discounted"]) for r in fig10 if r["algo"] == "space")
+    assert matrix.split("|")[3].strip().startswith(f"{space:.3g} ± ")
+    assert "| not run |" in matrix  # no fig12 runs here
+    figure = tmp_path / "summary.png"
+    done = subprocess.run([sys.executable, str(scripts / "summary_figure.py"), str(out), "--out", str(figure)],
+                          capture_output=True, text=True)
+    assert done.returncode == 0 and figure.stat().st_size > 1000 and "PointGather" in done.stdout
+    empty = subprocess.run([sys.executable, str(scripts / "summary_figure.py"), str(tmp_path / "none")],
+                           capture_output=True, text=True)
+    assert empty.returncode == 2 and empty.stderr.startswith("error:") and "Traceback" not in empty.stderr
