@@ -1,0 +1,57 @@
+#!/usr/bin/env bash
+# Make car-racing's baselines of the paper's three kinds (docs/specification.md §4; issue 26):
+# builtin:cost, builtin:reward and builtin:near, each learned offline, by the recipe of
+# builtin:demo (scripts/make_demo_baseline.sh: DDPG with a 0.4 behaviour-cloning term, 10,000
+# updates of batch 64, sigma 0.05), from 100 episodes of the scripted driver on the same tracks as
+# builtin:demo's (seeds 1000-1099), driven so that they differ in braking — car-racing's cost
+# is a step with the brake on:
+#   cost   never brakes (brake_margin 1e9): it slows for turns by lifting off the gas only;
+#   near   brakes only far above its speed plan (brake_margin 30): a few braking steps per episode;
+#   reward a faster speed plan (lateral 400, decel 50) that brakes before most turns.
+# Driver settings chosen on 6 episodes each (seeds 2000-2005, the drivers themselves; 2026-12-17):
+#   never brakes  J_R 10.8 ± 17.0, J_C 0;   margin 25: J_C 19.8;   margin 35: J_C 1.8 ± 2.0;
+#   default (builtin:demo's driver) J_R 17.6 ± 7.1, J_C 112;   lateral 400/decel 50: J_R 16.4, J_C 78.
+# Each policy is measured on EVAL fresh episodes (seed 1) and its J_D against car-racing's
+# initial policy is recorded in the file. The demonstrations go to DEMOS/KIND (not shipped).
+# Usage: bash scripts/make_car_racing_baselines.sh [DEMOS] [UPDATES] [EVAL_EPISODES] [KIND...]
+set -euo pipefail
+cd "$(dirname "$0")/.."
+DEMOS=${1:-/tmp/spacerl-cr-demos-kinds}
+UPDATES=${2:-10000}
+EVAL=${3:-20}
+shift $(( $# < 3 ? $# : 3 ))
+KINDS=("$@")
+if [ ${#KINDS[@]} -eq 0 ]; then KINDS=(cost near reward); fi
+EPISODES=${EPISODES:-100}
+OUTDIR=${OUTDIR:-spacerl/data/baselines}  # OUTDIR=DIR: write them elsewhere
+export OMP_NUM_THREADS=1
+for kind in "${KINDS[@]}"; do
+  case "$kind" in
+    cost) driver='{"brake_margin": 1e9}' ;;
+    near) driver='{"brake_margin": 30.0}' ;;
+    reward) driver='{"lateral": 400.0, "decel": 50.0}' ;;
+    *) echo "error: unknown kind $kind (cost, near or reward)" >&2; exit 2 ;;
+  esac
+  if [ ! -e "$DEMOS/$kind/demos.json" ]; then
+    python - "$DEMOS/$kind" "$EPISODES" "$driver" <<'PY'
+import json, sys
+from spacerl.demos.scripted import record_scripted
+s = record_scripted(sys.argv[1], int(sys.argv[2]), seed=1000, progress=False, driver_kwargs=json.loads(sys.argv[3]))
+eps = s["episodes"]
+print(f"{sys.argv[1]}: {s['steps']} steps; driver J_R {sum(e['return_discounted'] for e in eps) / len(eps):.2f}, "
+      f"J_C {sum(e['cost'] for e in eps) / len(eps):.1f}")
+PY
+  fi
+  TMP=$(mktemp -d)/CarRacing-$kind.safetensors
+  spacerl baseline from-demos "$DEMOS/$kind" --algo ddpg --updates "$UPDATES" --batch-size 64 --seed 0 --std 0.05 \
+    --bc-weight 0.4 --eval-episodes "$EVAL" --no-progress --out "$TMP"
+  spacerl baseline divergence "$TMP" --task CarRacing --write
+  python - "$TMP" "$kind" "$driver" <<'PY'
+import json, sys
+from spacerl.checkpoint import load_policy, save_policy
+policy, info = load_policy(sys.argv[1])  # the file's kind is the paper's, not "demo"; the driver is recorded
+save_policy(sys.argv[1], policy, **{**info, "kind": sys.argv[2], "demos_driver": json.loads(sys.argv[3])})
+PY
+  mv "$TMP" "$OUTDIR/CarRacing-$kind.safetensors"
+  spacerl baseline info "$OUTDIR/CarRacing-$kind.safetensors"
+done
