@@ -20,9 +20,11 @@ stage() {
     point-learning) $E learning --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
     # whether the ant learns at Table 1's delta and number of updates (issue 26): seed 0 of both learners first
     ant-probe) $E learning --tasks AntCircle --seeds 1 $W --out results/study ;;
-    # the question the budget rests on: the same samples as 200 updates of 50,000 (point circle's PCPO)
-    pc-batch) $E learning --tasks PointCircle --methods pcpo --seeds 3 $W --updates 200 --batch-size 50000 \
-                --out results/study/pc-batch-50000 ;;
+    # the question the budget rests on: point circle's PCPO at 200 updates of 50,000 (the same samples as
+    # 1,000 of 10,000). Nothing to run: a run's id leaves out its number of updates, so those runs are
+    # the first 200 updates of results/paper's PCPO runs (the same ids, the same seeds and batch);
+    # scripts/claims.py --budget-question reads them there.
+    pc-batch) echo "pc-batch: answered by the first 200 updates of results/paper/runs/PointCircle-pcpo-s{0,1,2}-*" ;;
     # issue 27: SPACE (pi_B^cost) against PCPO, dynamic against fixed h_D, seeds 0-2
     point-space) for fig in fig10 fig12; do
                    $E "$fig" --tasks PointCircle,PointGather --methods space,pcpo --seeds 3 $W --out results/study

@@ -416,3 +416,37 @@ def test_claims_learning_and_matrix_sections_and_the_summary_figure(tmp_path):
     empty = subprocess.run([sys.executable, str(scripts / "summary_figure.py"), str(tmp_path / "none")],
                            capture_output=True, text=True)
     assert empty.returncode == 2 and empty.stderr.startswith("error:") and "Traceback" not in empty.stderr
+
+
+def test_claims_budget_question_reads_the_paper_runs_prefix(tmp_path):
+    """scripts/claims.py --paper: the 200 × 50,000 curve is the first 200 updates of the paper-budget
+    runs (read there, not run again); each budget's distance from the paper budget's curve is the
+    mean |ΔJ_R| over ten fractions of the run, in units of the paper's final J_R."""
+    import statistics
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    study, paper = tmp_path / "study", tmp_path / "paper"
+    common = ["--tasks", "PointCircle", "--methods", "pcpo", "--seeds", "1", "--workers", "1", "--updates", "10"]
+    assert main(["experiment", "fig10", *common, "--batch-size", "500", "--out", str(paper)]) == 0
+    assert main(["experiment", "learning", *common, "--batch-size", "250", "--out", str(study)]) == 0
+    script = Path(__file__).resolve().parent.parent / "scripts" / "claims.py"
+    text = subprocess.run([sys.executable, str(script), str(study), "--paper", str(paper)], capture_output=True,
+                          text=True, check=True).stdout
+    assert "## The question the study budget rests on" in text
+
+    def curve(out):
+        rid = next(r["run_id"] for r in read_summary(out / "summary.csv") if r["algo"] == "pcpo")
+        return [float(r["return_discounted"]) for r in read_summary(out / "runs" / rid / "progress.csv")]
+
+    def at(c, f):
+        end = max(1, round(f * len(c)))
+        return statistics.mean(c[max(0, end - 5):end])
+
+    small, big = curve(study), curve(paper)
+    fr = [i / 10 for i in range(1, 11)]
+    expected = statistics.mean(abs(at(small, f) - at(big, f)) for f in fr) / abs(at(big, 1.0))
+    row = next(ln for ln in text.splitlines() if ln.startswith("| 1,000 × 10,000 (study) |"))
+    assert row.rstrip(" |").endswith(f"{expected:.3f}")
+    assert next(ln for ln in text.splitlines() if ln.startswith("| 1,000 × 50,000")).rstrip(" |").endswith("0.000")
