@@ -100,8 +100,9 @@ class TrainConfig:
     hd_scale: float = _help("the constant of Lemma 4.1's rule: h_D += hd_scale * (J_C - h_C)^2", 10.0)
     hd_rule: str = _help("how the dynamic rule grows h_D when J_C rose or J_R fell: paper (+ hd_scale*(J_C - h_C)^2); "
                          "beyond the paper: cost_ratio (+ hd_scale*h_D^0*((J_C - h_C)/(|J_C| + |h_C|))^2, free of the "
-                         "cost's units) or jd_growth (h_D = max(h_D, (1 + hd_growth)*J_D))", "paper")
-    hd_growth: float = _help("beyond the paper: hd_rule=jd_growth's margin over J_D", 0.1)
+                         "cost's units), jd_growth (h_D = max(h_D, (1 + hd_growth)*J_D)) or geometric (h_D *= 1 + hd_growth)",
+                         "paper")
+    hd_growth: float = _help("beyond the paper: hd_rule=jd_growth's margin over J_D, geometric's factor less 1", 0.1)
     h_c: float | None = _help("constraint threshold h_C on J_C (Table 1)")
     divergence: str = _help("D(s): kl, KL(π ‖ π_B) (the paper's); mean_kl, beyond the paper: the KL of the "
                             "action means only, Σ(μ − μ_B)²/(2σ_B²), which leaves the policy's std alone", "kl")
@@ -201,8 +202,8 @@ class TrainConfig:
             bad("space_order", "choose paper, sequential or alternating")
         if self.baseline_log_std is not None and not (_is_number(self.baseline_log_std) and abs(self.baseline_log_std) <= 20):
             bad("baseline_log_std", "must be a number between -20 and 20 (or null: the baselines' own)")
-        if self.hd_rule not in ("paper", "cost_ratio", "jd_growth"):
-            bad("hd_rule", "choose paper, cost_ratio or jd_growth")
+        if self.hd_rule not in ("paper", "cost_ratio", "jd_growth", "geometric"):
+            bad("hd_rule", "choose paper, cost_ratio, jd_growth or geometric")
         if self.divergence not in ("kl", "mean_kl"):
             bad("divergence", "choose kl or mean_kl")
         if self.max_divergence_kl is not None and not (_is_number(self.max_divergence_kl) and self.max_divergence_kl > 0):

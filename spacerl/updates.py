@@ -462,7 +462,7 @@ def cpo_step(g, F, delta, c, d, *, eps=DEFAULT_EPS, cg_iters=None, cg_tol=None, 
 
 
 #: The rules for h_D^{k+1} (``hd_rule``); all but "paper" are beyond the paper (docs/algorithms.md).
-HD_RULES = ("paper", "cost_ratio", "jd_growth")
+HD_RULES = ("paper", "cost_ratio", "jd_growth", "geometric")
 
 
 def next_h_d(h_d, j_c, j_c_prev, j_r, j_r_prev, h_c, scale=10.0, rule="paper", j_d=None, h_d0=None, growth=0.1):
@@ -476,7 +476,10 @@ def next_h_d(h_d, j_c, j_c_prev, j_r, j_r_prev, h_c, scale=10.0, rule="paper", j
     * ``"cost_ratio"`` (beyond the paper): h_D^{k+1} = h_D^k + scale·h_D^0·ρ², ρ = (J_C − h_C)/(|J_C| + |h_C|)
       (ρ = 0 when both are 0): the same in every cost unit, and at most scale·h_D^0 per update;
     * ``"jd_growth"`` (beyond the paper): h_D^{k+1} = max(h_D^k, (1 + growth)·J_D^k): the set is widened
-      to just beyond where the learner is, in the divergence's own units, whatever J_C − h_C is.
+      to just beyond where the learner is, in the divergence's own units, whatever J_C − h_C is;
+    * ``"geometric"`` (beyond the paper): h_D^{k+1} = (1 + growth)·h_D^k: a release by a fixed factor,
+      free of the cost's units and of J_C − h_C, that takes about ln(J_D/h_D)/ln(1 + growth) firings to
+      reach a far baseline's J_D.
     """
     h_d = _check_scalar(h_d, "h_d")
     j_c, j_r, h_c = _check_scalar(j_c, "j_c"), _check_scalar(j_r, "j_r"), _check_scalar(h_c, "h_c")
@@ -497,10 +500,12 @@ def next_h_d(h_d, j_c, j_c_prev, j_r, j_r_prev, h_c, scale=10.0, rule="paper", j
         denom = abs(j_c) + abs(h_c)
         ratio = (j_c - h_c) / denom if denom > 0 else 0.0
         return h_d + scale * h_d0 * ratio ** 2
-    j_d, growth = _check_scalar(j_d, "j_d"), _check_scalar(growth, "growth")
+    growth = _check_scalar(growth, "growth")
     if growth < 0:
         raise ValueError(f"growth must be non-negative, got {growth}")
-    return max(h_d, (1.0 + growth) * j_d)
+    if rule == "geometric":
+        return (1.0 + growth) * h_d
+    return max(h_d, (1.0 + growth) * _check_scalar(j_d, "j_d"))
     j_c_prev, j_r_prev = _check_scalar(j_c_prev, "j_c_prev"), _check_scalar(j_r_prev, "j_r_prev")
     if j_c > j_c_prev or j_r < j_r_prev:
         return h_d + scale * (j_c - h_c) ** 2

@@ -200,7 +200,7 @@ def test_h_d_of_a_run_follows_the_rule_on_its_logged_j_c_and_j_r(tmp_path):
     assert 0 < grew < len(rows) - 2
 
 
-@pytest.mark.parametrize("rule", ["cost_ratio", "jd_growth"])
+@pytest.mark.parametrize("rule", ["cost_ratio", "jd_growth", "geometric"])
 def test_h_d_of_a_run_follows_a_rule_beyond_the_paper(tmp_path, rule):
     """With ``hd_rule`` set, the logged h_D follows that rule on the run's own J_C, J_R and J_D."""
     run = tmp_path / "run"

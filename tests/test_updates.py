@@ -518,6 +518,10 @@ def test_next_h_d_rules_beyond_the_paper():
     assert next_h_d(5.0, 4.0, 6.0, 2.0, 1.0, 5.0, rule="jd_growth", j_d=20.0) == 5.0
     assert next_h_d(5.0, 5.0, 4.0, 1.0, 1.0, 5.0, rule="jd_growth", j_d=20.0, growth=0.5) == pytest.approx(30.0)
     assert next_h_d(5.0, 9.0, None, 1.0, None, 5.0, rule="jd_growth", j_d=20.0) == 5.0
+    # geometric: × (1 + growth) when it acts, whatever J_C, h_C and J_D are
+    assert next_h_d(5.0, 5.0, 4.0, 1.0, 1.0, 5.0, rule="geometric", growth=0.1) == pytest.approx(5.5, rel=1e-15)
+    assert next_h_d(5.0, 5000.0, 4.0, 1.0, 1.0, 0.0, rule="geometric", growth=0.1) == pytest.approx(5.5, rel=1e-15)
+    assert next_h_d(5.0, 4.0, 6.0, 2.0, 1.0, 5.0, rule="geometric") == 5.0
     with pytest.raises(ValueError):
         next_h_d(5.0, 5.0, 4.0, 1.0, 1.0, 5.0, rule="jd-growth", j_d=20.0)
     with pytest.raises(ValueError):

@@ -128,6 +128,8 @@ def _methods(name: str, task: str) -> list[Method]:
             Method("SPACE, jd_growth + KL ≤ δ (beyond the paper)", "space", base, {"hd_rule": "jd_growth", **cap}),
             Method("SPACE, jd_growth + π_B's log std (beyond the paper)", "space", base,
                    {"hd_rule": "jd_growth", **own_sigma}),
+            Method("SPACE, h_D rule geometric (beyond the paper)", "space", base, {"hd_rule": "geometric"}),
+            Method("SPACE, geometric + KL ≤ δ (beyond the paper)", "space", base, {"hd_rule": "geometric", **cap}),
         ]
     if name == "options":  # beyond the paper: what it leaves open about the baseline's σ and the step
         preset = TABLE1[task]
