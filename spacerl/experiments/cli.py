@@ -16,7 +16,8 @@ def add_experiment_parser(sub) -> None:
     p = sub.add_parser("experiment", help="regenerate a figure or table of the paper (runs × tasks × seeds)")
     p.add_argument("name", choices=(*EXPERIMENTS, "all", *BEYOND_PAPER),
                    help="the figure or table ('all': every one of the paper's); options: SPACE with the "
-                        "settings beyond the paper (docs/algorithms.md)")
+                        "settings beyond the paper (docs/algorithms.md); learning: PCPO and TRPO, the reference "
+                        "learners; candidates: every SPACE configuration beyond the paper (issue 28)")
     p.add_argument("--tasks", default="PointCircle,PointGather",
                    help="comma-separated task names, or all (the seven tasks)")
     p.add_argument("--seeds", type=cli_args.positive_int, default=5, help="number of seeds per method and task")
