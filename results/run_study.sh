@@ -41,6 +41,8 @@ stage() {
          done ;;
     car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study
                 for fig in fig10 fig12; do $E "$fig" --tasks CarRacing --methods space,pcpo --seeds 3 $W --out results/study; done ;;
+    # issue 28's selection (results/RESULTS.md: the protocol): stage 1, every candidate on the point tasks
+    selection-points) $E candidates --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
