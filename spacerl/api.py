@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import shlex
 import time
 from collections.abc import Callable, Sequence
@@ -17,10 +16,17 @@ from spacerl.config import NEEDS_BASELINE, TrainConfig
 from spacerl.errors import SpaceRLError
 from spacerl.io import atomic_write_json
 from spacerl.policies import Policy
+from spacerl.rundir import (  # noqa: F401  (read_config, read_run_file, fresh_start_hint: their old home)
+    CHECKPOINT,
+    CONFIG,
+    POLICY_FILE,
+    PROGRESS,
+    fresh_start_hint,
+    read_config,
+    read_run_file,
+)
 from spacerl.tasks import env_id, task_name
-from spacerl.trainer import CHECKPOINT, POLICY_FILE, Trainer
-
-CONFIG = "config.json"
+from spacerl.trainer import Trainer
 
 
 class TrainResult(tuple):
@@ -51,28 +57,6 @@ def _baseline_names(baseline) -> tuple[list[str], list]:
     return names, items
 
 
-def read_config(run_dir: str | Path) -> TrainConfig:
-    path = Path(run_dir) / CONFIG
-    if not path.is_file():
-        raise SpaceRLError(f"{run_dir} is not a spacerl run directory (no {CONFIG})")
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
-        raise SpaceRLError(f"malformed config {path}: {exc}") from None
-    if isinstance(data, dict):
-        data = data.get("config", data)
-    return TrainConfig.from_dict(data)
-
-
-def read_run_file(run_dir: str | Path) -> dict:
-    """The whole of ``config.json`` (``config``, ``sampling``, ``logging``), ``{}`` if unreadable."""
-    try:
-        data = json.loads((Path(run_dir) / CONFIG).read_text())
-    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
-        return {}
-    return data if isinstance(data, dict) else {}
-
-
 def shipped_baselines(task: str) -> list[str]:
     """The ``builtin:KIND`` names shipped for ``task`` (empty for tasks without any)."""
     from spacerl.baselines import BUILTIN_KINDS, builtin_path
@@ -93,11 +77,6 @@ def needs_baseline_message(algo: str, task: str, command: str | None = None) -> 
     fix = (f"pass baseline={shipped[0]!r} (shipped: {', '.join(shipped)})" if shipped else
            "pass baseline=... (a policy file, a run directory, a Policy or a HeuristicBaseline)")
     return f"algorithm {algo!r} learns from a baseline policy: {fix}; or choose an algorithm without one ({others})"
-
-
-def fresh_start_hint(run_dir: Path) -> str:
-    return (f'start afresh with "spacerl train --config {shlex.quote(str(run_dir / CONFIG))} --out NEW_DIR" '
-            "(or delete the directory and train into it again)")
 
 
 def sampling_line(run_dir: Path, cfg: TrainConfig, num_envs: int, n_steps: int, start: int, total: int,
@@ -259,13 +238,12 @@ def _check_resumable(run_dir: Path) -> None:
     if (run_dir / CHECKPOINT).is_file():
         return
     from spacerl.io import read_csv
-    from spacerl.logger import PROGRESS
 
     try:
         rows = len(read_csv(run_dir / PROGRESS)) if (run_dir / PROGRESS).is_file() else 0
     except (OSError, UnicodeDecodeError, ValueError):
         rows = 0
-    what = (f"its progress.csv has {rows} row(s), which resuming would lose" if rows else
+    what = (f"its {PROGRESS} has {rows} row(s), which resuming would lose" if rows else
             "the run stopped before its first checkpoint")
     prev = previous_checkpoint(run_dir / CHECKPOINT)
     restore = (f'restore the last good state with "mv {shlex.quote(str(prev))} '

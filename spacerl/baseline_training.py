@@ -111,7 +111,7 @@ def record_divergence(path: str | Path, task: str | None = None, episodes: int =
 
 def _check_same_training(run_dir: Path, task: str, kind: str, batch_size: int, seed: int) -> None:
     """Refuse to resume a run that is not this baseline's training (another task, kind or batch)."""
-    from spacerl.api import read_config
+    from spacerl.rundir import read_config
 
     cfg = read_config(run_dir)
     want = {"task": task, "algo": KIND_SETTINGS[kind]["algo"], "seed": seed}
@@ -140,7 +140,7 @@ def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str
     env_id(task)
     name = task_name(task)
     out = Path(out)
-    from spacerl.trainer import CHECKPOINT
+    from spacerl.rundir import CHECKPOINT
 
     with tempfile.TemporaryDirectory() as tmp:
         if run_dir is not None and (Path(run_dir) / CHECKPOINT).is_file():

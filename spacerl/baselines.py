@@ -133,8 +133,9 @@ def baseline_path(spec: str, task: str | None) -> Path:
         return path
     path = Path(spec)
     if path.is_dir():  # a run directory: its final policy, or its last checkpoint while it runs
-        final = path / "policy.safetensors"
-        path = final if final.is_file() else path / "checkpoint.safetensors"
+        from spacerl.rundir import policy_path
+
+        path = policy_path(path)
     return path
 
 

@@ -38,16 +38,13 @@ def load_run_policy(path: str | Path) -> tuple[Policy, dict, str | None]:
     path = Path(path)
     task = None
     if path.is_dir():
-        from spacerl.api import read_config
+        from spacerl.rundir import policy_path, read_config
 
         cfg = read_config(path)
         task = cfg.task
-        for name in ("policy.safetensors", "checkpoint.safetensors"):
-            if (path / name).is_file():
-                path = path / name
-                break
-        else:
+        if not policy_path(path).is_file():
             raise SpaceRLError(f"{path} has no saved policy yet")
+        path = policy_path(path)
     policy, info = load_policy(path)
     return policy, info, task or info.get("task")
 

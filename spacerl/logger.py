@@ -12,8 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from spacerl.io import atomic_write_csv, read_csv
-
-PROGRESS = "progress.csv"
+from spacerl.rundir import PROGRESS, TENSORBOARD, fresh_start_hint
 
 
 class RunLogger:
@@ -38,7 +37,7 @@ class RunLogger:
             self.rows = [r for r in rows if int(r["update"]) <= last_update]
         except (KeyError, TypeError, ValueError, UnicodeDecodeError) as exc:
             raise SpaceRLError(f"{self.path} is corrupt ({exc}); the run cannot be resumed: "
-                               f"{_fresh_start(self.run_dir)}") from None
+                               f"{fresh_start_hint(self.run_dir, or_delete=False)}") from None
         have = [int(r["update"]) for r in self.rows]
         if have != list(range(1, last_update + 1)):
             missing = sorted(set(range(1, last_update + 1)) - set(have))
@@ -47,7 +46,7 @@ class RunLogger:
             raise SpaceRLError(
                 f"{self.path} does not match the checkpoint: the checkpoint is at update {last_update}, "
                 f"but {what} ({len(have)} of {last_update} rows; the file was cut or edited). Restore "
-                f"progress.csv from a copy and resume again, or {_fresh_start(self.run_dir)}")
+                f"{PROGRESS} from a copy and resume again, or {fresh_start_hint(self.run_dir, or_delete=False)}")
         atomic_write_csv(self.path, self.columns, self.rows)
         self._purge_step = last_update + 1
 
@@ -55,7 +54,7 @@ class RunLogger:
         if self._writer is None and self.tensorboard:
             from torch.utils.tensorboard import SummaryWriter
 
-            self._writer = SummaryWriter(str(self.run_dir / "tb"), purge_step=self._purge_step)
+            self._writer = SummaryWriter(str(self.run_dir / TENSORBOARD), purge_step=self._purge_step)
         return self._writer
 
     def log(self, row: dict) -> None:
@@ -85,10 +84,3 @@ def _ranges(updates: list[int]) -> str:
             parts.append(str(u) if u == start else f"{start}–{u}")
             start = None
     return ("update " if len(updates) == 1 else "updates ") + ", ".join(parts)
-
-
-def _fresh_start(run_dir: Path) -> str:
-    import shlex
-
-    return (f'start afresh with "spacerl train --config {shlex.quote(str(run_dir / "config.json"))} '
-            '--out NEW_DIR"')

@@ -9,7 +9,6 @@ shaded.
 
 from __future__ import annotations
 
-import csv
 import json
 import re
 import warnings
@@ -20,43 +19,7 @@ from pathlib import Path
 import numpy as np
 
 from spacerl.errors import SpaceRLError
-from spacerl.io import read_csv
-
-REQUIRED_COLUMNS = ("update", "return_discounted", "cost", "divergence", "cumulative_cost")
-
-
-def read_run(run_dir: str | Path) -> tuple[dict, list[dict]]:
-    """(config, progress rows as floats where numeric) of one run directory."""
-    run_dir = Path(run_dir)
-    progress = run_dir / "progress.csv"
-    if not progress.is_file():
-        raise SpaceRLError(f"{run_dir} has no progress.csv: is it a spacerl run directory?")
-    config = {}
-    if (run_dir / "config.json").is_file():
-        try:
-            data = json.loads((run_dir / "config.json").read_text())
-            config = data.get("config", data) if isinstance(data, dict) else {}
-        except (OSError, json.JSONDecodeError) as exc:
-            raise SpaceRLError(f"malformed {run_dir / 'config.json'}: {exc}") from None
-    try:
-        raw = read_csv(progress)
-    except (UnicodeDecodeError, csv.Error) as exc:
-        raise SpaceRLError(f"{progress} is not a readable CSV file: {exc}") from None
-    missing = [c for c in REQUIRED_COLUMNS if raw and c not in raw[0]]
-    if missing:
-        raise SpaceRLError(f"{progress} lacks the column(s) {', '.join(missing)}")
-    if not isinstance(config, dict):
-        config = {}
-    rows = []
-    for r in raw:
-        out = {}
-        for k, v in r.items():
-            try:
-                out[k] = float(v)
-            except (TypeError, ValueError):
-                out[k] = v
-        rows.append(out)
-    return config, rows
+from spacerl.rundir import REQUIRED_COLUMNS, read_run  # noqa: F401  (both were defined here)
 
 
 def run_label(config: dict) -> str:

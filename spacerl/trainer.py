@@ -48,12 +48,10 @@ from spacerl.errors import SpaceRLError
 from spacerl.fisher import flat_grad, make_fisher_vector_product, make_gaussian_fisher_vector_product, supports_jvp_fisher
 from spacerl.logger import RunLogger
 from spacerl.policies import Policy, policy_for_spaces
+from spacerl.rundir import CHECKPOINT, POLICY_FILE  # the run directory's names, re-exported
 from spacerl.sampling import Batch, Sampler, batch_generator, batch_seeds, plan_sampling
 from spacerl.tasks import get_task
 from spacerl.updates import NotPositiveDefiniteError, StepInfo
-
-CHECKPOINT = "checkpoint.safetensors"
-POLICY_FILE = "policy.safetensors"
 
 #: Columns of progress.csv, in order.
 COLUMNS = [

@@ -12,7 +12,8 @@ from spacerl.config import TABLE1
 from spacerl.experiments.grids import EXPERIMENTS, RunSpec
 from spacerl.experiments.runner import RUNS
 from spacerl.io import atomic_write_csv, atomic_write_text
-from spacerl.plotting import plot_learning_curves, plot_reward_vs_cumulative_cost, read_run
+from spacerl.plotting import plot_learning_curves, plot_reward_vs_cumulative_cost
+from spacerl.rundir import PROGRESS, read_run
 
 SUMMARY_COLUMNS = [
     "experiment", "method", "task", "algo", "baseline", "seed", "run_id", "updates", "samples_per_update",
@@ -44,7 +45,7 @@ def summarise(specs: Sequence[RunSpec], out_dir: Path) -> list[dict]:
     rows = []
     for s in specs:
         run_dir = out_dir / RUNS / s.run_id
-        if not (run_dir / "progress.csv").is_file():
+        if not (run_dir / PROGRESS).is_file():
             continue
         config, progress = read_run(run_dir)
         progress = progress[: s.updates]
@@ -134,7 +135,7 @@ def write_outputs(name: str, specs: Sequence[RunSpec], out_dir: Path, command: s
         return written + [path]
     for task in OrderedDict.fromkeys(s.task for s in specs):
         runs = {out_dir / RUNS / s.run_id: s.label for s in specs
-                if s.task == task and (out_dir / RUNS / s.run_id / "progress.csv").is_file()}
+                if s.task == task and (out_dir / RUNS / s.run_id / PROGRESS).is_file()}
         if not runs:
             continue
         path = out_dir / f"{name}_{task}.png"

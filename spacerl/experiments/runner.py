@@ -26,35 +26,9 @@ from typing import Callable, Sequence
 from spacerl.errors import SpaceRLError
 from spacerl.experiments.grids import RunSpec
 from spacerl.procs import die_with_parent
+from spacerl.rundir import LOG, lock_path, run_status
 
 RUNS = "runs"
-
-
-def run_status(run_dir: Path, updates: int) -> str:
-    """``"done"`` (its checkpoint is at ``updates`` or beyond), ``"partial"`` (a checkpoint to
-    resume from) or ``"new"``. A **committed result** — config.json and a progress.csv with
-    ``updates`` rows but no checkpoint (results/ keeps only those two files) — is done too, so
-    re-running a committed grid skips it instead of starting it over; with fewer rows and no
-    checkpoint it is new."""
-    from spacerl.checkpoint import checkpoint_update
-
-    if not (run_dir / "config.json").is_file():
-        return "new"
-    done = checkpoint_update(run_dir / "checkpoint.safetensors")
-    if done is None:
-        return "done" if _logged_updates(run_dir) >= updates else "new"
-    return "done" if done >= updates else "partial"
-
-
-def _logged_updates(run_dir: Path) -> int:
-    """The last update in the run's progress.csv (0 if none or unreadable)."""
-    from spacerl.io import read_csv
-
-    try:
-        rows = read_csv(run_dir / "progress.csv")
-        return int(rows[-1]["update"]) if rows else 0
-    except (OSError, UnicodeDecodeError, ValueError, KeyError):
-        return 0
 
 
 class RunLock:
@@ -63,7 +37,7 @@ class RunLock:
     lock not refreshed for ``stale_seconds`` is taken over (its holder died)."""
 
     def __init__(self, run_dir: Path, stale_seconds: float = 900.0):
-        self.path = run_dir.with_name(run_dir.name + ".lock")
+        self.path = lock_path(run_dir)
         self.stale_seconds = stale_seconds
 
     def acquire(self) -> bool:
@@ -117,9 +91,6 @@ class RunLock:
             self.path.unlink()
         except FileNotFoundError:
             pass
-
-
-LOG = "run.log"
 
 
 class _LogTo:
