@@ -50,7 +50,7 @@ def load_run_policy(path: str | Path) -> tuple[Policy, dict, str | None]:
 
 
 def resolve_task(task: str):
-    """A task for :func:`evaluate`: a task name or Gymnasium id as is, or ``MODULE:FUNCTION``
+    """A task for :func:`evaluate_policy`: a task name or Gymnasium id as is, or ``MODULE:FUNCTION``
     (a function returning the environment, e.g. a run trained on a Python factory) imported
     from the current directory or the installed packages."""
     import importlib
@@ -97,11 +97,12 @@ def check_video_path(path: str | Path) -> None:
             raise SpaceRLError("writing .mp4 needs an ffmpeg writer: 'pip install imageio[ffmpeg]'; or write a .gif")
 
 
-def evaluate(policy: Policy, task, episodes: int, seed: int = 0, gamma: float = 1.0,
-             deterministic: bool = False, env_kwargs: dict | None = None) -> EvalResult:
-    """Run ``episodes`` episodes, one per environment copy, stepped together in rounds of at
-    most the task's preferred number of copies (a SUMO task runs one process per copy);
-    ``env_kwargs`` go to each environment."""
+def evaluate_policy(policy: Policy, task, episodes: int, seed: int = 0, gamma: float = 1.0,
+                    deterministic: bool = False, env_kwargs: dict | None = None) -> EvalResult:
+    """Score a saved policy: run ``episodes`` fresh episodes, one per environment copy, stepped
+    together in rounds of at most the task's preferred number of copies (a SUMO task runs one
+    process per copy); ``env_kwargs`` go to each environment. (Not ``Trainer.evaluate``, step 2
+    of an update, nor ``Linearisation.evaluate``, a line search's trial of a step.)"""
     spec = get_task(task)
     per_round = max(1, min(episodes, spec.max_envs))
     gen = torch.Generator().manual_seed(seed)
@@ -120,6 +121,10 @@ def evaluate(policy: Policy, task, episodes: int, seed: int = 0, gamma: float = 
         parts.append(_episodes(policy, env, seeds[start:start + n], gen, gamma, deterministic))
     env.close()
     return EvalResult(*(np.concatenate(x) for x in zip(*parts)))
+
+
+#: The old name of :func:`evaluate_policy`.
+evaluate = evaluate_policy
 
 
 def _episodes(policy: Policy, env, seeds, gen: torch.Generator, gamma: float, deterministic: bool):
