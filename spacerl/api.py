@@ -112,6 +112,74 @@ def default_run_dir(cfg: TrainConfig) -> Path:
     return Path("runs") / f"{cfg.task.replace('/', '_')}-{cfg.algo}-s{cfg.seed}-{stamp}"
 
 
+#: The arguments of :func:`train` that are not ``settings`` (a replayed run's own, given as arguments).
+RUN_ARGUMENTS = ("task", "algo", "baseline", "updates")
+
+
+def replayed_config(path: str | Path) -> dict:
+    """task, algo, baseline, updates and the settings of a run's config.json (the file or its run
+    directory), as a dict; a run on a custom environment (a Python factory) cannot be replayed so."""
+    p = Path(path)
+    if p.is_file():
+        if p.name != CONFIG:
+            raise SpaceRLError(f"--config takes a run's {CONFIG} or its run directory, not {p}")
+        p = p.parent
+    if not p.is_dir():
+        raise SpaceRLError(f"--config {path}: no such file or run directory")
+    cfg = read_config(p).to_dict()
+    if cfg["task"] == "custom":
+        raise SpaceRLError(f"{path} is a run on a custom environment (a Python factory): replay it from Python")
+    return cfg
+
+
+def train_arguments(
+    replay: str | Path | None = None,
+    *,
+    task: str | None = None,
+    algo: str | None = None,
+    baseline: list[str] | None = None,
+    updates: int | None = None,
+    settings: dict[str, Any] | None = None,
+    env_kwargs: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The keyword arguments of :func:`train` for a new run: a replayed run's configuration
+    (``replay``: its config.json or run directory), overridden by ``settings``, overridden by
+    the arguments given here; ``env_kwargs`` are added, key by key, to the environment keyword
+    arguments the settings (or the replayed run) give. ``spacerl train --config`` is this.
+
+    ``task``, ``algo``, ``baseline`` and ``updates`` left ``None`` are the replayed run's (a
+    replayed baseline must still be a file here, or builtin:), else the defaults: PointCircle,
+    space, no baseline, Table 1's updates. ``baseline=[]`` means none. Keys of ``settings``
+    that are not :class:`~spacerl.config.TrainConfig` settings raise :class:`SpaceRLError`.
+
+    >>> train(**train_arguments("runs/a", settings={"seed": 3}), run_dir="runs/b")  # doctest: +SKIP
+    """
+    settings = dict(settings or {})
+    arguments = sorted(set(settings) & set(RUN_ARGUMENTS))
+    if arguments:
+        raise SpaceRLError(f"{', '.join(arguments)} {'is an argument' if len(arguments) == 1 else 'are arguments'}, "
+                           f"not a setting: pass {arguments[0]}=...")
+    if replay is not None:
+        replayed = replayed_config(replay)
+        task = task or replayed["task"]
+        algo = algo or replayed["algo"]
+        updates = updates or replayed["updates"]
+        if baseline is None:
+            for b in replayed["baseline"]:
+                if not b.startswith("builtin:") and not Path(b).exists():
+                    raise SpaceRLError(f"the replayed run's baseline {b!r} is not a file here (a Python object "
+                                       "or a moved file): pass --baseline")
+            baseline = replayed["baseline"]
+        settings = {**{k: v for k, v in replayed.items() if k not in RUN_ARGUMENTS}, **settings}
+    unknown = sorted(set(settings) - set(TrainConfig.__dataclass_fields__))
+    if unknown:
+        raise SpaceRLError(f"unknown setting(s) {', '.join(unknown)}")
+    if env_kwargs:
+        settings["env_kwargs"] = {**(settings.get("env_kwargs") or {}), **env_kwargs}
+    return {"env": task or "PointCircle", "algo": algo or "space", "baseline": baseline, "updates": updates,
+            **settings}
+
+
 def train(
     env: str | Callable[[], gym.Env] = "PointCircle",
     algo: str = "space",
