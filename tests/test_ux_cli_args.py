@@ -27,7 +27,8 @@ def _imports(path: Path) -> set[str]:
 def test_experiment_cli_does_not_import_the_main_cli():
     assert "spacerl.cli" not in _imports(ROOT / "spacerl" / "experiments" / "cli.py")
     assert "spacerl.cli_args" in _imports(ROOT / "spacerl" / "experiments" / "cli.py")
-    assert "spacerl.cli_args" in _imports(ROOT / "spacerl" / "cli.py")
+    assert all("spacerl.cli_args" in _imports(p) for p in (ROOT / "spacerl" / "cli").glob("[!_]*.py")
+               if p.stem not in ("common", "experiment"))
     code = ("import sys, argparse; import spacerl.experiments.cli as e; "
             "p = argparse.ArgumentParser(); e.add_experiment_parser(p.add_subparsers()); "
             "print('spacerl.cli' in sys.modules)")
