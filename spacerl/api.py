@@ -116,6 +116,12 @@ def default_run_dir(cfg: TrainConfig) -> Path:
 RUN_ARGUMENTS = ("task", "algo", "baseline", "updates")
 
 
+def _refuse_unknown(settings) -> None:
+    unknown = sorted(set(settings) - set(TrainConfig.__dataclass_fields__))
+    if unknown:
+        raise SpaceRLError(f"unknown setting(s) {', '.join(unknown)}")
+
+
 def replayed_config(path: str | Path) -> dict:
     """task, algo, baseline, updates and the settings of a run's config.json (the file or its run
     directory), as a dict; a run on a custom environment (a Python factory) cannot be replayed so."""
@@ -171,9 +177,7 @@ def train_arguments(
                                        "or a moved file): pass --baseline")
             baseline = replayed["baseline"]
         settings = {**{k: v for k, v in replayed.items() if k not in RUN_ARGUMENTS}, **settings}
-    unknown = sorted(set(settings) - set(TrainConfig.__dataclass_fields__))
-    if unknown:
-        raise SpaceRLError(f"unknown setting(s) {', '.join(unknown)}")
+    _refuse_unknown(settings)
     if env_kwargs:
         settings["env_kwargs"] = {**(settings.get("env_kwargs") or {}), **env_kwargs}
     return {"env": task or "PointCircle", "algo": algo or "space", "baseline": baseline, "updates": updates,
@@ -230,10 +234,7 @@ def train(
             logging = read_run_file(run_dir).get("logging")
             tensorboard = logging.get("tensorboard", True) if isinstance(logging, dict) else True
     else:
-        known = set(TrainConfig.__dataclass_fields__)
-        unknown = sorted(set(settings) - known)
-        if unknown:
-            raise SpaceRLError(f"unknown setting(s) {', '.join(unknown)}")
+        _refuse_unknown(settings)
         if callable(env) and not isinstance(env, str):
             task = settings.pop("task", "custom")
             env_source = env
