@@ -450,3 +450,23 @@ def test_claims_budget_question_reads_the_paper_runs_prefix(tmp_path):
     row = next(ln for ln in text.splitlines() if ln.startswith("| 1,000 × 10,000 (study) |"))
     assert row.rstrip(" |").endswith(f"{expected:.3f}")
     assert next(ln for ln in text.splitlines() if ln.startswith("| 1,000 × 50,000")).rstrip(" |").endswith("0.000")
+
+
+def test_experiment_set_applies_to_every_method_with_its_own_ids_and_labels(capsys, tmp_path):
+    """--set KEY=VALUE (a labelled budget variant, e.g. a larger δ) goes into every method's runs:
+    new run ids and labels that say it, the same runs otherwise; names the grid defines itself, or
+    unknown names, are one error line each."""
+    plain = expand("learning", ["AntCircle"], 2, "study")
+    wide = expand("learning", ["AntCircle"], 2, "study", settings={"delta": 0.01})
+    assert [s.settings["delta"] for s in wide] == [0.01] * 4
+    assert not {s.run_id for s in plain} & {s.run_id for s in wide}
+    assert all("delta0.01" in s.run_id and s.label.endswith("[delta=0.01]") for s in wide)
+    assert [(s.algo, s.seed, s.updates) for s in wide] == [(s.algo, s.seed, s.updates) for s in plain]
+    for bad, what in ((["--set", "hd0=3"], "varies hd0"), (["--set", "seed=1"], "cannot change seed"),
+                      (["--set", "nope=1"], "unknown setting"), (["--set", "delta=-1"], "delta")):
+        rc = main(["experiment", "fig15", "--tasks", "PointGather", *bad, "--dry-run"])
+        err = capsys.readouterr().err
+        assert rc == 2 and err.startswith("error:") and what in err and "Traceback" not in err
+    assert main(["experiment", "learning", "--tasks", "AntCircle", "--seeds", "1", "--budget", "study",
+                 "--set", "delta=0.01", "--dry-run"]) == 0
+    assert "AntCircle-pcpo-delta0.01-s0" in capsys.readouterr().out

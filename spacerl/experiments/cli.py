@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import shlex
 import sys
 from pathlib import Path
@@ -29,6 +30,10 @@ def add_experiment_parser(sub) -> None:
                         "table) or paper (Table 1)")
     p.add_argument("--methods", metavar="ALGOS",
                    help="comma-separated algorithms: run only the figure's methods of these (e.g. space,pcpo)")
+    p.add_argument("--set", action="append", default=[], type=cli_args.setting, metavar="KEY=VALUE",
+                   help="a TrainConfig setting for every method alike (e.g. delta=0.01: a labelled variant of a "
+                        "budget); it enters the runs' ids; not one the figure varies, nor task, algo, baseline, "
+                        "seed, updates or batch_size")
     p.add_argument("--updates", type=cli_args.positive_int, help="override the budget's number of updates")
     p.add_argument("--batch-size", type=cli_args.positive_int, help="override the budget's samples per update")
     p.add_argument("--executor", choices=("local", "ray"), default="local")
@@ -44,7 +49,7 @@ def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, bud
                    updates: int | None = None, batch_size: int | None = None, executor: str = "local",
                    ray_address: str | None = None, workers: int | None = None, command: str = "",
                    first_seed: int = 0, retries: int = 2, results: list | None = None,
-                   algos: list[str] | None = None) -> dict:
+                   algos: list[str] | None = None, settings: dict | None = None) -> dict:
     """Run experiment ``name`` (or ``"all"``) and write its outputs; returns {name: written paths}.
 
     ``results``, if given, receives one dict per run (its status, and error and log path for a
@@ -59,7 +64,7 @@ def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, bud
         raise SpaceRLError("--ray-address needs --executor ray")
     out = Path(out)
     names = EXPERIMENTS if name == "all" else (name,)
-    grids = {n: expand(n, tasks, seeds, budget, updates, batch_size, first_seed, algos) for n in names}
+    grids = {n: expand(n, tasks, seeds, budget, updates, batch_size, first_seed, algos, settings) for n in names}
     unique = list({s.run_id: s for specs in grids.values() for s in specs}.values())
     out.mkdir(parents=True, exist_ok=True)
     desc = f"{name}: runs"
@@ -72,6 +77,27 @@ def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, bud
     return {n: write_outputs(n, specs, out, command) for n, specs in grids.items()}
 
 
+#: TrainConfig fields a grid defines itself, which ``--set`` may not change
+GRID_FIELDS = ("task", "algo", "baseline", "seed", "updates", "batch_size")
+
+
+def experiment_settings(pairs) -> dict | None:
+    """``--set KEY=VALUE`` pairs as settings for every run, checked: TrainConfig fields only, and not
+    one the grid itself defines."""
+    from spacerl.config import TrainConfig
+
+    settings = dict(pairs)
+    if not settings:
+        return None
+    unknown = sorted(set(settings) - set(TrainConfig.__dataclass_fields__))
+    if unknown:
+        raise SpaceRLError(f"unknown setting(s) {', '.join(unknown)} (spacerl train --list-settings lists them)")
+    own = sorted(set(settings) & set(GRID_FIELDS))
+    if own:
+        raise SpaceRLError(f"--set cannot change {', '.join(own)}: the grid defines it (use its own options)")
+    return settings  # the values are checked with each run's whole config (its id resolves it)
+
+
 def command_line(args) -> str:
     """The command that reproduces this experiment (every option that changes its runs)."""
     parts = ["spacerl", "experiment", args.name, "--tasks", args.tasks, "--seeds", str(args.seeds)]
@@ -79,6 +105,8 @@ def command_line(args) -> str:
         parts += ["--first-seed", str(args.first_seed)]
     if args.methods:
         parts += ["--methods", args.methods]
+    for key, value in args.set:
+        parts += ["--set", f"{key}={json.dumps(value)}"]
     parts += ["--budget", args.budget]
     for flag, value in (("--updates", args.updates), ("--batch-size", args.batch_size)):
         if value is not None:
@@ -102,10 +130,11 @@ def cmd_experiment(args) -> int:
     if args.out is not None:
         cli_args.check_output(args.out, "output directory", is_dir=True)
     algos = [a.strip() for a in args.methods.split(",") if a.strip()] if args.methods else None
+    settings = experiment_settings(args.set)
     if args.dry_run:
         names = EXPERIMENTS if args.name == "all" else (args.name,)
         specs = {s.run_id: s for n in names for s in expand(n, tasks, args.seeds, args.budget, args.updates,
-                                                           args.batch_size, args.first_seed, algos)}
+                                                           args.batch_size, args.first_seed, algos, settings)}
         for s in specs.values():
             print(f"{s.run_id}: {s.label}, {s.updates} updates of {s.settings['batch_size']:,} samples")
         print(f"{len(specs)} runs")
@@ -116,7 +145,8 @@ def cmd_experiment(args) -> int:
     results: list[dict] = []
     written = run_experiment(args.name, tasks, args.seeds, args.out, args.budget, args.updates, args.batch_size,
                              args.executor, args.ray_address, args.workers, command=command,
-                             first_seed=args.first_seed, retries=args.retries, results=results, algos=algos)
+                             first_seed=args.first_seed, retries=args.retries, results=results, algos=algos,
+                             settings=settings)
     for paths in written.values():
         for p in paths:
             print(f"wrote {p}")

@@ -191,9 +191,12 @@ class RunSpec:
 
 
 def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updates: int | None = None,
-           batch_size: int | None = None, first_seed: int = 0, algos: Sequence[str] | None = None) -> list[RunSpec]:
+           batch_size: int | None = None, first_seed: int = 0, algos: Sequence[str] | None = None,
+           settings: dict | None = None) -> list[RunSpec]:
     """The runs of experiment ``name``: methods × tasks × seeds (first_seed … first_seed + seeds − 1);
-    with ``algos``, only the methods of those algorithms (e.g. fig10's SPACE and PCPO)."""
+    with ``algos``, only the methods of those algorithms (e.g. fig10's SPACE and PCPO); ``settings``
+    (TrainConfig fields) apply to every method alike — a labelled variant of a budget, such as a
+    larger δ, for every method compared — and may not set what a figure varies."""
     if name not in EXPERIMENTS + BEYOND_PAPER:
         raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS + BEYOND_PAPER)}")
     if budget not in BUDGETS:
@@ -223,7 +226,12 @@ def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updat
                                    f"{', '.join(dict.fromkeys(m.algo for m in methods))}")
             methods = [m for m in methods if m.algo in algos]
         for method in methods:
-            settings = dict(method.settings, batch_size=batch)
+            clash = sorted(set(settings or {}) & set(method.settings))
+            if clash:
+                raise SpaceRLError(f"{name} varies {', '.join(clash)} itself; --set cannot set it")
+            run_settings = dict(method.settings, **(settings or {}), batch_size=batch)
+            label = method.label + (" [" + ", ".join(f"{k}={v}" for k, v in sorted(settings.items())) + "]"
+                                    if settings else "")
             for seed in range(first_seed, first_seed + seeds):
-                specs.append(RunSpec(name, method.label, task, method.algo, method.baseline, seed, n_updates, settings))
+                specs.append(RunSpec(name, label, task, method.algo, method.baseline, seed, n_updates, run_settings))
     return specs

@@ -96,14 +96,15 @@ def _merge_summary(path: Path, rows: list[dict]) -> list[dict]:
 
 
 def _command_key(line: str) -> tuple:
-    """(experiment, --tasks, --methods, --first-seed) of a recorded command line: the part of the
-    grid it ran (a call on other methods or seeds of the same figure is another line)."""
+    """(experiment, --tasks, --methods, --first-seed, the --set values) of a recorded command line: the
+    part of the grid it ran (a call on other methods, seeds or settings of the same figure is another line)."""
     words = line.split()
 
     def option(name: str) -> str:
         return words[words.index(name) + 1] if name in words[:-1] else ""
 
-    return (words[2:3] or [""])[0], option("--tasks"), option("--methods"), option("--first-seed")
+    sets = tuple(words[i + 1] for i, w in enumerate(words[:-1]) if w == "--set")  # a budget variant is its own part
+    return (words[2:3] or [""])[0], option("--tasks"), option("--methods"), option("--first-seed"), sets
 
 
 def _merge_commands(path: Path, name: str, command: str) -> str:
