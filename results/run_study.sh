@@ -18,8 +18,11 @@ stage() {
   case "$1" in
     # issue 26's evidence: the reference learners, TRPO (reward only) and PCPO, 3 seeds
     point-learning) $E learning --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
-    # whether the ant learns at Table 1's delta and number of updates (issue 26): seed 0 of both learners first
-    ant-probe) $E learning --tasks AntCircle --seeds 1 $W --out results/study ;;
+    # whether the ant learns at Table 1's delta and number of updates (issue 26):
+    # PCPO, seed 0, at Table 1's delta and at the CPO paper's 1e-2 (a labelled variant, run ids "-delta0.01-"), together
+    ant-probe) $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --out results/study &
+               $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set delta=0.01 --out results/study
+               wait ;;
     # the question the budget rests on: point circle's PCPO at 200 updates of 50,000 (the same samples as
     # 1,000 of 10,000). Nothing to run: a run's id leaves out its number of updates, so those runs are
     # the first 200 updates of results/paper's PCPO runs (the same ids, the same seeds and batch);
