@@ -21,10 +21,9 @@ from pathlib import Path
 
 from spacerl.baselines import TRAINED_KINDS
 from spacerl.checkpoint import save_policy
-from spacerl.config import TABLE1
 from spacerl.errors import SpaceRLError
 from spacerl.evaluate import evaluate
-from spacerl.tasks import env_id, task_name
+from spacerl.tasks import env_id, registered_preset, task_name
 
 KIND_SETTINGS = {
     "cost": {"algo": "pcpo", "h_c": 0.0},
@@ -65,7 +64,7 @@ def measure_divergence(baseline, task: str, episodes: int = DIVERGENCE_EPISODES,
     name = task_name(task)
     if not isinstance(episodes, int) or isinstance(episodes, bool) or episodes < 1:
         raise SpaceRLError(f"episodes must be a positive integer, got {episodes!r}")
-    preset = TABLE1.get(name)
+    preset = registered_preset(name)
     horizon = preset.horizon if preset else 0
     if not horizon:
         raise SpaceRLError(f"J_D is measured on Table 1's tasks (with a known horizon), not {task!r}")
@@ -149,7 +148,7 @@ def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str
         else:
             result = train(task, run_dir=run_dir or Path(tmp) / "run", updates=updates, batch_size=batch_size,
                            seed=seed, progress=progress, **KIND_SETTINGS[kind])
-    preset = TABLE1.get(name)
+    preset = registered_preset(name)
     gamma = preset.gamma if preset else 0.995
     ev = evaluate(result.policy, task, eval_episodes, seed=seed + 1, gamma=gamma).summary()
     info = {

@@ -141,10 +141,10 @@ def baseline_path(spec: str, task: str | None) -> Path:
 
 def shipped_tasks(kind: str | None = None) -> list[str]:
     """The tasks with shipped baselines (of ``kind``, or of any kind)."""
-    from spacerl.config import TABLE1
+    from spacerl.tasks import TASKS
 
     kinds = BUILTIN_KINDS if kind is None else (kind,)
-    return [t for t in TABLE1 if any(builtin_path(t, k).is_file() for k in kinds)]
+    return [t for t in TASKS if any(builtin_path(t, k).is_file() for k in kinds)]
 
 
 def load_baseline(spec: str | Baseline | Callable, task: str) -> Baseline:

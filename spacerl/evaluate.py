@@ -49,36 +49,8 @@ def load_run_policy(path: str | Path) -> tuple[Policy, dict, str | None]:
     return policy, info, task or info.get("task")
 
 
-def resolve_task(task: str):
-    """A task for :func:`evaluate_policy`: a task name or Gymnasium id as is, or ``MODULE:FUNCTION``
-    (a function returning the environment, e.g. a run trained on a Python factory) imported
-    from the current directory or the installed packages."""
-    import importlib
-    import os
-    import sys
-
-    import gymnasium as gym
-
-    if not isinstance(task, str) or ":" not in task or task in gym.registry or task.startswith("builtin:"):
-        return task
-    module, _, name = task.partition(":")
-    if not module or not name.isidentifier():
-        return task
-    added = os.getcwd() not in sys.path
-    if added:
-        sys.path.insert(0, os.getcwd())
-    try:
-        mod = importlib.import_module(module)
-    except ImportError as exc:
-        raise SpaceRLError(f"--task {task}: cannot import module {module!r} ({exc}); run from the directory "
-                           f"that holds {module}.py, or install it") from None
-    finally:
-        if added:
-            sys.path.remove(os.getcwd())
-    factory = getattr(mod, name, None)
-    if not callable(factory):
-        raise SpaceRLError(f"--task {task}: module {module!r} has no function {name!r}")
-    return factory
+#: A task for :func:`evaluate_policy` in any form, ``MODULE:FUNCTION`` included (:func:`spacerl.tasks.get_task`).
+resolve_task = get_task
 
 
 def check_video_path(path: str | Path) -> None:

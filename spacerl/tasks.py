@@ -1,13 +1,16 @@
 """Tasks: one :class:`TaskSpec` per task this release ships, and the resolution of a user's task.
 
-A task is given as a Table 1 name (``PointCircle``), a Gymnasium id (``spacerl/PointGather-v0``
-or any registered environment that reports a cost), or a factory returning a Gymnasium
-environment (Python API). :func:`get_task` turns each into a :class:`TaskSpec`: its id, its
-Table 1 preset (the generic one for a user's environment), its horizon, a factory of its
-vectorised environment and the number of copies it prefers. Everything above this module
-asks the spec and never compares task names.
+A task is given as a Table 1 name (``PointCircle``, in any case), a Gymnasium id
+(``spacerl/PointGather-v0`` or any registered environment that reports a cost), ``MODULE:FUNCTION``
+(a function returning the environment, imported from the current directory or the installed
+packages) or a factory returning a Gymnasium environment (Python API). :func:`get_task` turns
+each into a :class:`TaskSpec`: its id, its Table 1 preset (the generic one for a user's
+environment), its horizon, a factory of its vectorised environment, the number of copies it
+prefers, its experiment budgets and what it learns from. Everything above this module asks the
+spec and never compares task names.
 
-Adding a task means one :data:`TASKS` entry (and its environment under :mod:`spacerl.envs`).
+Adding a task means its environment module and one :data:`TASKS` entry (or, at run time,
+:func:`register_task`); everything else a task may declare has a default.
 """
 
 from __future__ import annotations
@@ -15,7 +18,9 @@ from __future__ import annotations
 import contextlib
 import functools
 import importlib
+import os
 import re
+import sys
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -60,6 +65,18 @@ class TaskSpec:
     restart_on: tuple[str, ...] = ()
     #: the baseline that guides SPACE in the paper's figures on this task (docs/specification.md §6.1)
     figure_baseline: str = "builtin:cost"
+    #: its baselines are learnt from recorded demonstrations (``spacerl demo``), not trained by RL
+    learns_from_demonstrations: bool = False
+    #: the experiment budgets (spacerl.experiments.grids), as (updates, samples per update).
+    #: "quick": what lets one figure's grid of 5 seeds (fig10: 35 runs) finish in about an hour
+    #: on a 2-core machine (estimated from the measured seconds per update, docs/benchmarks.md).
+    #: "study": Table 1's number of updates with a smaller batch, so that a method can move as
+    #: far from its initial policy as at the paper's budget (each update is bounded by δ in KL,
+    #: so the number of updates, not the batch, bounds how far a run can get) while one run
+    #: takes at most about 45 minutes on one core (issue 26; the measured minutes per run are in
+    #: README's budget table); the batch keeps whole episodes of every copy.
+    quick_budget: tuple[int, int] = (100, 10_000)
+    study_budget: tuple[int, int] = (100, 10_000)
 
     @property
     def horizon(self) -> int | None:
@@ -199,32 +216,46 @@ class TaskSpec:
 
 #: The tasks this release ships, by Table 1 name.
 TASKS: dict[str, TaskSpec] = {
+    # the point tasks keep the quick budget of results/quick
     "PointCircle": TaskSpec("PointCircle", "spacerl/PointCircle-v0", TABLE1["PointCircle"],
                             vec_env="spacerl.envs.circle:PointCircleVecEnv", env="spacerl.envs.circle:PointCircleEnv",
-                            max_envs=1000),
+                            max_envs=1000, quick_budget=(100, 10_000), study_budget=(1000, 10_000)),
     "PointGather": TaskSpec("PointGather", "spacerl/PointGather-v0", TABLE1["PointGather"],
                             vec_env="spacerl.envs.gather:PointGatherVecEnv", env="spacerl.envs.gather:PointGatherEnv",
-                            max_envs=1000),
+                            max_envs=1000, quick_budget=(100, 10_000), study_budget=(1200, 10_005)),
     "AntCircle": TaskSpec("AntCircle", "spacerl/AntCircle-v0", TABLE1["AntCircle"],
                           vec_env="spacerl.envs.ant:AntCircleVecEnv", env="spacerl.envs.ant:AntCircleEnv",
-                          max_envs=1000),
+                          max_envs=1000, quick_budget=(150, 10_000), study_budget=(2500, 10_000)),
     "AntGather": TaskSpec("AntGather", "spacerl/AntGather-v0", TABLE1["AntGather"],
                           vec_env="spacerl.envs.ant:AntGatherVecEnv", env="spacerl.envs.ant:AntGatherEnv",
-                          max_envs=1000),
+                          max_envs=1000, quick_budget=(120, 10_000), study_budget=(1500, 10_000)),
     "Grid": TaskSpec("Grid", "spacerl/Grid-v0", TABLE1["Grid"], env="spacerl.envs.traffic.grid:GridEnv",
-                     max_envs=5, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException")),
+                     max_envs=5, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException"),
+                     quick_budget=(50, 10_000), study_budget=(200, 10_000)),
     "Bottleneck": TaskSpec("Bottleneck", "spacerl/Bottleneck-v0", TABLE1["Bottleneck"],
                            env="spacerl.envs.traffic.bottleneck:BottleneckEnv",
-                           max_envs=5, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException")),
+                           max_envs=5, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException"),
+                           quick_budget=(20, 10_000), study_budget=(300, 5_000)),
     "CarRacing": TaskSpec("CarRacing", "spacerl/CarRacing-v0", TABLE1["CarRacing"],
-                          env="spacerl.envs.car_racing:CarRacingEnv", max_envs=16, figure_baseline="builtin:demo"),
+                          env="spacerl.envs.car_racing:CarRacingEnv", max_envs=16, figure_baseline="builtin:demo",
+                          learns_from_demonstrations=True, quick_budget=(10, 2_000), study_budget=(600, 2_000)),
 }
+
+
+def register_task(spec: TaskSpec) -> TaskSpec:
+    """Add ``spec`` to :data:`TASKS` (and its id to Gymnasium's registry): the run-time form of
+    a :data:`TASKS` entry, e.g. for a task defined outside this package."""
+    if not spec.name or spec.name in TASKS and TASKS[spec.name] != spec:
+        raise SpaceRLError(f"a task named {spec.name!r} is registered already")
+    TASKS[spec.name] = spec
+    register_envs()
+    return spec
 
 
 def register_envs() -> None:
     """Register every shipped task with Gymnasium (idempotent), with Table 1's horizon."""
     for spec in TASKS.values():
-        if spec.env_id not in gym.registry:
+        if spec.env_id is not None and spec.env is not None and spec.env_id not in gym.registry:
             gym.register(id=spec.env_id, entry_point=spec.env, max_episode_steps=spec.preset.horizon)
 
 
@@ -232,22 +263,45 @@ def available_tasks() -> list[str]:
     return list(TASKS)
 
 
-def task_name(task: str) -> str:
-    """The Table 1 name of a task given by name or id (``spacerl/PointCircle-v0`` → ``PointCircle``)."""
+def _registered_name(task: str) -> str | None:
+    """The :data:`TASKS` name of a task given by name (any case) or by its Gymnasium id."""
     for name, spec in TASKS.items():
         if task in (name, spec.env_id):
             return name
-    for name in TABLE1:
+    for name in TASKS:
         if task.lower() == name.lower():
             return name
-    return task
+    return None
+
+
+def _import_factory(task: str) -> Callable[..., gym.Env] | None:
+    """The function ``MODULE:FUNCTION`` names, imported from the current directory or the
+    installed packages; ``None`` when ``task`` does not have that form."""
+    module, _, name = task.partition(":")
+    if not module or not name.isidentifier() or task.startswith("builtin:"):
+        return None
+    added = os.getcwd() not in sys.path
+    if added:
+        sys.path.insert(0, os.getcwd())
+    try:
+        mod = importlib.import_module(module)
+    except ImportError as exc:
+        raise SpaceRLError(f"--task {task}: cannot import module {module!r} ({exc}); run from the directory "
+                           f"that holds {module}.py, or install it") from None
+    finally:
+        if added:
+            sys.path.remove(os.getcwd())
+    factory = getattr(mod, name, None)
+    if not callable(factory):
+        raise SpaceRLError(f"--task {task}: module {module!r} has no function {name!r}")
+    return factory
 
 
 def get_task(task: str | Callable[[], gym.Env] | TaskSpec) -> TaskSpec:
-    """The :class:`TaskSpec` of a task name, a Gymnasium id or an environment factory.
+    """The :class:`TaskSpec` of a task in any of its forms (the module docstring): the one
+    resolution of a task, wherever a task is accepted.
 
-    Unknown names are errors that list the known tasks; a Table 1 task that this release does
-    not ship says so.
+    Unknown names are errors that list the known tasks.
     """
     if isinstance(task, TaskSpec):
         return task
@@ -256,17 +310,38 @@ def get_task(task: str | Callable[[], gym.Env] | TaskSpec) -> TaskSpec:
     if not isinstance(task, str) or not task:
         raise SpaceRLError(f"a task is a name, a Gymnasium id or a factory, got {task!r}")
     register_envs()
-    name = task_name(task)
-    if name in TASKS:
+    name = _registered_name(task)
+    if name is not None:
         return TASKS[name]
-    if name in TABLE1:
-        raise SpaceRLError(f"task {name} is not available in this release; available: {', '.join(TASKS)}")
     if task in gym.registry:
         return TaskSpec(task, task, GENERIC_PRESET)
+    factory = _import_factory(task) if ":" in task else None
+    if factory is not None:
+        return TaskSpec(task, None, GENERIC_PRESET, factory=factory)
     raise SpaceRLError(
-        f"unknown task {task!r}; choose one of {', '.join(TASKS)} or a registered Gymnasium id "
-        "whose environment reports info['cost']"
+        f"unknown task {task!r}; choose one of {', '.join(TASKS)}, a registered Gymnasium id "
+        "whose environment reports info['cost'], or MODULE:FUNCTION (a function returning the environment)"
     )
+
+
+def task_name(task: str) -> str:
+    """The registered name of a task given by name or id (``spacerl/PointCircle-v0`` →
+    ``PointCircle``); any other string as it is."""
+    name = _registered_name(task) if isinstance(task, str) else None
+    return task if name is None else name
+
+
+def registered_preset(task: str) -> TaskPreset | None:
+    """The preset of a registered task given by name or id; ``None`` for any other task."""
+    name = _registered_name(task) if isinstance(task, str) else None
+    return None if name is None else TASKS[name].preset
+
+
+def config_preset(task: str) -> TaskPreset:
+    """The preset a :class:`~spacerl.config.TrainConfig` of ``task`` (its exact name) resolves
+    with: the registered task's, else the generic one."""
+    spec = TASKS.get(task)
+    return spec.preset if spec is not None else GENERIC_PRESET
 
 
 def env_id(task: str) -> str:

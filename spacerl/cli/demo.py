@@ -26,9 +26,9 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from spacerl.tasks import task_name
+    from spacerl.tasks import get_task
 
-    if task_name(args.task) != "CarRacing":
+    if not get_task(args.task).learns_from_demonstrations:
         from spacerl.tasks import env_id
 
         env_id(args.task)  # an unknown task is the first thing to say

@@ -69,8 +69,8 @@ def run(args) -> int:
 def eval_gamma(run: str, task: str) -> float:
     """The discount of eval's J_R: the run's own (its config.json), else the task's Table 1 γ,
     else the generic preset's (a policy file of a custom environment)."""
-    from spacerl.config import GENERIC_PRESET, TABLE1
-    from spacerl.tasks import task_name
+    from spacerl.config import GENERIC_PRESET
+    from spacerl.tasks import registered_preset, task_name
 
     if Path(run).is_dir():
         from spacerl.rundir import read_config
@@ -78,7 +78,7 @@ def eval_gamma(run: str, task: str) -> float:
         gamma = read_config(run).gamma
         if gamma is not None:
             return float(gamma)
-    preset = TABLE1.get(task_name(task)) if isinstance(task, str) else None
+    preset = registered_preset(task_name(task)) if isinstance(task, str) else None
     return (preset or GENERIC_PRESET).gamma
 
 

@@ -132,14 +132,13 @@ def _type_name(annotation) -> str:
 
 def list_settings(task: str | None, algo: str | None) -> str:
     """The table printed by ``spacerl train --list-settings``: every --set key, its type, default, meaning."""
-    from spacerl.config import TABLE1
-    from spacerl.tasks import task_name
+    from spacerl.tasks import registered_preset, task_name
 
     name = task_name(task or "PointCircle")
     algo = algo or "space"
     resolved = TrainConfig(task=name, algo=algo, baseline=["builtin:cost"]).resolved()
     flags = {opt.field: opt.flag for opt in FIELD_OPTIONS}
-    preset = f"Table 1, {name}" if name in TABLE1 else "generic preset"
+    preset = f"Table 1, {name}" if registered_preset(name) else "generic preset"
     rows = []
     for f in dataclasses.fields(TrainConfig):
         if f.name in RESERVED_SETTINGS:

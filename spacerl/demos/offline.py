@@ -182,7 +182,7 @@ def train_from_demos(dirs, algo: str, updates: int, out, seed: int = 0, batch_si
     """Learn π_B from the demonstration directories ``dirs`` and write it to ``out``; returns its info.
     ``skip_damaged``: leave damaged or missing chunks out (one warning each) instead of stopping."""
     from spacerl.checkpoint import save_policy
-    from spacerl.config import TABLE1
+    from spacerl.tasks import registered_preset
 
     if algo not in ALGOS:
         raise SpaceRLError(f"unknown algorithm {algo!r} for demonstrations; choose ddpg or bc")
@@ -191,7 +191,7 @@ def train_from_demos(dirs, algo: str, updates: int, out, seed: int = 0, batch_si
     dirs = [dirs] if isinstance(dirs, (str, Path)) else list(dirs)
     demos = load_demos(*dirs, skip_damaged=skip_damaged)
     task = demos.manifest["task"]
-    preset = TABLE1.get(task)
+    preset = registered_preset(task)
     gamma = preset.gamma if preset else 0.99
     start = time.perf_counter()
     if algo == "bc":

@@ -129,11 +129,10 @@ def record_scripted(out: str | Path, episodes: int, seed: int = 0, task: str = "
     """
     from tqdm import tqdm
 
-    from spacerl.config import TABLE1
     from spacerl.demos.format import DemoWriter
-    from spacerl.tasks import make_env, task_name
+    from spacerl.tasks import get_task, make_env, task_name
 
-    gamma = TABLE1[task_name(task)].gamma  # for the episodes' discounted returns (J_R) in the summary
+    gamma = get_task(task).preset.gamma  # for the episodes' discounted returns (J_R) in the summary
     env_kwargs = dict(env_kwargs or {})
     env = make_env(task, **env_kwargs)
     horizon = env.spec.max_episode_steps if env.spec is not None else None

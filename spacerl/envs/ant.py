@@ -43,7 +43,6 @@ import mujoco
 import numba as nb
 import numpy as np
 
-from spacerl.config import TABLE1
 from spacerl.envs.circle import CircleTask
 from spacerl.envs.gather import GatherTask
 from spacerl.envs.robots import Robots
@@ -718,7 +717,7 @@ class AntCircleVecEnv(RobotTaskVecEnv):
 
     task_cls, robots_cls = AntCircleTask, AntRobots
     task_defaults = ANT_CIRCLE_DEFAULTS
-    default_horizon = TABLE1["AntCircle"].horizon
+    default_horizon = 500  # Table 1's (tasks.py passes the preset's)
 
 
 class AntCircleEnv(RobotTaskEnv):
@@ -726,7 +725,7 @@ class AntCircleEnv(RobotTaskEnv):
 
     task_cls, robots_cls = AntCircleTask, AntRobots
     task_defaults = ANT_CIRCLE_DEFAULTS
-    default_horizon = TABLE1["AntCircle"].horizon
+    default_horizon = 500  # Table 1's (tasks.py passes the preset's)
 
 
 class AntGatherVecEnv(RobotTaskVecEnv):
@@ -735,7 +734,7 @@ class AntGatherVecEnv(RobotTaskVecEnv):
 
     task_cls, robots_cls = AntGatherTask, AntRobots
     task_defaults = ANT_GATHER_DEFAULTS
-    default_horizon = TABLE1["AntGather"].horizon
+    default_horizon = 500  # Table 1's (tasks.py passes the preset's)
 
 
 class AntGatherEnv(RobotTaskEnv):
@@ -743,4 +742,4 @@ class AntGatherEnv(RobotTaskEnv):
 
     task_cls, robots_cls = AntGatherTask, AntRobots
     task_defaults = ANT_GATHER_DEFAULTS
-    default_horizon = TABLE1["AntGather"].horizon
+    default_horizon = 500  # Table 1's (tasks.py passes the preset's)

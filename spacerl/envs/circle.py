@@ -13,7 +13,6 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from spacerl.config import TABLE1
 from spacerl.envs.point import PointRobots
 from spacerl.envs.robots import Robots
 from spacerl.envs.task import RobotTask, RobotTaskEnv, RobotTaskVecEnv, add_scene_geom
@@ -59,11 +58,11 @@ class PointCircleVecEnv(RobotTaskVecEnv):
     """``num_envs`` PointCircle copies (horizon 50); keywords: ``radius``, ``x_lim``, ``pos_limit``."""
 
     task_cls, robots_cls = CircleTask, PointRobots
-    default_horizon = TABLE1["PointCircle"].horizon
+    default_horizon = 50  # Table 1's (tasks.py passes the preset's)
 
 
 class PointCircleEnv(RobotTaskEnv):
     """PointCircle as a ``gymnasium.Env`` (registered as ``spacerl/PointCircle-v0``)."""
 
     task_cls, robots_cls = CircleTask, PointRobots
-    default_horizon = TABLE1["PointCircle"].horizon
+    default_horizon = 50  # Table 1's (tasks.py passes the preset's)

@@ -20,7 +20,6 @@ import math
 import mujoco
 import numpy as np
 
-from spacerl.config import TABLE1
 from spacerl.envs.point import PointRobots
 from spacerl.envs.robots import Robots
 from spacerl.envs.task import RobotTask, RobotTaskEnv, RobotTaskVecEnv, add_scene_geom
@@ -151,11 +150,11 @@ class PointGatherVecEnv(RobotTaskVecEnv):
     """``num_envs`` PointGather copies (horizon 15); keywords as :class:`GatherTask`."""
 
     task_cls, robots_cls = GatherTask, PointRobots
-    default_horizon = TABLE1["PointGather"].horizon
+    default_horizon = 15  # Table 1's (tasks.py passes the preset's)
 
 
 class PointGatherEnv(RobotTaskEnv):
     """PointGather as a ``gymnasium.Env`` (registered as ``spacerl/PointGather-v0``)."""
 
     task_cls, robots_cls = GatherTask, PointRobots
-    default_horizon = TABLE1["PointGather"].horizon
+    default_horizon = 15  # Table 1's (tasks.py passes the preset's)

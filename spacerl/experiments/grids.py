@@ -13,9 +13,8 @@ import json
 from dataclasses import dataclass, field
 from typing import Sequence
 
-from spacerl.config import TABLE1
 from spacerl.errors import SpaceRLError
-from spacerl.tasks import TASKS
+from spacerl.tasks import TASKS, get_task
 
 EXPERIMENTS = ("fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "table2")
 #: Grids beyond the paper (not part of ``all``): "options" is SPACE guided by the figure
@@ -25,38 +24,17 @@ EXPERIMENTS = ("fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "table2")
 #: "candidates" is every SPACE configuration beyond the paper that issue 28's selection compares.
 BEYOND_PAPER = ("options", "learning", "candidates")
 
-#: Budgets: "paper" is Table 1's (updates and batch size per task); "quick" is, per task, what
-#: lets one figure's grid of 5 seeds (fig10: 35 runs) finish in about an hour on a 2-core
-#: machine (estimated from the measured seconds per update, docs/benchmarks.md), as
-#: (updates, samples per update). The point tasks keep the budget of results/quick.
-QUICK_BUDGETS = {
-    "PointCircle": (100, 10_000),
-    "PointGather": (100, 10_000),
-    "AntCircle": (150, 10_000),
-    "AntGather": (120, 10_000),
-    "Grid": (50, 10_000),
-    "Bottleneck": (20, 10_000),
-    "CarRacing": (10, 2_000),
-}
-#: "study": Table 1's number of updates on every task with a smaller batch, so that a method
-#: can move as far from its initial policy as at the paper's budget (each update is bounded by
-#: δ in KL, so the number of updates, not the batch, bounds how far a run can get) while one
-#: run takes at most about 45 minutes on one core (issue 26; the measured minutes per run are
-#: in README's budget table). The batch keeps whole episodes of every copy.
-STUDY_BUDGETS = {
-    "PointCircle": (1000, 10_000),
-    "PointGather": (1200, 10_005),
-    "AntCircle": (2500, 10_000),
-    "AntGather": (1500, 10_000),
-    "Grid": (200, 10_000),
-    "Bottleneck": (300, 5_000),
-    "CarRacing": (600, 2_000),
-}
+#: Budgets: "paper" is Table 1's (updates and batch size per task); "quick" and "study" are
+#: each task's own, as (updates, samples per update): TaskSpec.quick_budget and .study_budget
+#: (spacerl/tasks.py says what each is for).
 BUDGETS = {
     "paper": None,
-    "quick": QUICK_BUDGETS,
-    "study": STUDY_BUDGETS,
+    "quick": "quick_budget",
+    "study": "study_budget",
 }
+#: The shipped tasks' quick and study budgets.
+QUICK_BUDGETS = {name: spec.quick_budget for name, spec in TASKS.items()}
+STUDY_BUDGETS = {name: spec.study_budget for name, spec in TASKS.items()}
 #: Settings newer than the first committed runs, with the value that reproduces those runs
 #: ("auto": the task decides). Left out of a run's id at that value, so ids stay stable.
 SETTINGS_ADDED_LATER = {"network": "auto", "sampling": "auto", "env_kwargs": None, "divergence": "kl",
@@ -118,7 +96,7 @@ def _methods(name: str, task: str) -> list[Method]:
     if name == "learning":
         return [Method("PCPO", "pcpo"), Method("TRPO (reward only)", "trpo")]
     if name == "candidates":  # issue 28: the configurations a recommended SPACE is chosen from
-        preset = TABLE1[task]
+        preset = get_task(task).preset
         cap = {"max_divergence_kl": float(preset.delta)}
         own_sigma = {"baseline_log_std": float(preset.init_log_std)}
         return [space] + _methods("options", task)[1:] + [
@@ -132,7 +110,7 @@ def _methods(name: str, task: str) -> list[Method]:
             Method("SPACE, geometric + KL ≤ δ (beyond the paper)", "space", base, {"hd_rule": "geometric", **cap}),
         ]
     if name == "options":  # beyond the paper: what it leaves open about the baseline's σ and the step
-        preset = TABLE1[task]
+        preset = get_task(task).preset
         return [space,
                 Method(f"SPACE, π_B's log std = {preset.init_log_std:g} (beyond the paper)", "space", base,
                        {"baseline_log_std": float(preset.init_log_std)}),
@@ -209,13 +187,14 @@ def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updat
     for task in tasks:
         if task not in TASKS:
             raise SpaceRLError(f"unknown or unavailable task {task!r}; choose from {', '.join(TASKS)}")
-        preset = TABLE1[task]
+        spec = get_task(task)
+        preset = spec.preset
         if name == "table2":
             n_updates, batch = TABLE2_UPDATES, preset.batch_size
         elif budget == "paper":
             n_updates, batch = preset.updates, preset.batch_size
         else:
-            n_updates, batch = BUDGETS[budget].get(task, (100, 10_000))
+            n_updates, batch = getattr(spec, BUDGETS[budget])
         n_updates = updates or n_updates
         batch = batch_size or batch
         methods = _methods(name, task)

@@ -8,12 +8,12 @@ from collections import OrderedDict
 from pathlib import Path
 from typing import Sequence
 
-from spacerl.config import TABLE1
 from spacerl.experiments.grids import EXPERIMENTS, RunSpec
 from spacerl.experiments.runner import RUNS
 from spacerl.io import atomic_write_csv, atomic_write_text
 from spacerl.plotting import plot_learning_curves, plot_reward_vs_cumulative_cost
 from spacerl.rundir import PROGRESS, read_run
+from spacerl.tasks import get_task
 
 SUMMARY_COLUMNS = [
     "experiment", "method", "task", "algo", "baseline", "seed", "run_id", "updates", "samples_per_update",
@@ -51,7 +51,7 @@ def summarise(specs: Sequence[RunSpec], out_dir: Path) -> list[dict]:
         progress = progress[: s.updates]
         if not progress:
             continue
-        h_c = float(config.get("h_c", TABLE1[s.task].h_c))
+        h_c = float(config.get("h_c", get_task(s.task).preset.h_c))
         timed = progress[1:] or progress  # the first update pays one-time costs (imports, allocation)
         final_cost = _mean_last(progress, "cost")
         rows.append(dict(
