@@ -17,6 +17,7 @@ import time
 import numpy as np
 import torch
 
+from spacerl.algorithms import get_algorithm, resolve_config
 from spacerl.baselines import BaselineSet, HeuristicBaseline, load_baseline
 from spacerl.config import TrainConfig
 from spacerl.sampling import batch_generator
@@ -33,8 +34,8 @@ def main() -> None:
     p.add_argument("--baseline", help="a baseline name (default: a mid-point heuristic where one is needed)")
     args = p.parse_args()
     spec = get_task(args.task)
-    cfg = TrainConfig(task=task_name(args.task), algo=args.algo, baseline=[args.baseline or "heuristic"],
-                      batch_size=args.batch_size).resolved()
+    cfg = resolve_config(TrainConfig(task=task_name(args.task), algo=args.algo,
+                                     baseline=[args.baseline or "heuristic"], batch_size=args.batch_size))
     probe = spec.make_vec(1)
     space = probe.action_space
     probe.close()
@@ -43,7 +44,7 @@ def main() -> None:
     else:
         mid = (np.asarray(space.low, np.float64) + np.asarray(space.high, np.float64)) / 2
         base = HeuristicBaseline(lambda o: np.tile(mid, (len(o), 1)), int(np.prod(space.shape)), name="mid-point")
-    trainer = Trainer(cfg, args.task, BaselineSet([base] if cfg.algorithm.needs_baseline else []), "/tmp/bench_update")
+    trainer = Trainer(cfg, args.task, BaselineSet([base] if get_algorithm(cfg.algo).needs_baseline else []), "/tmp/bench_update")
     print(f"{args.task} {args.algo}: {trainer.env.num_envs} copies × {trainer.sampler.n_steps} steps, "
           f"{torch.get_num_threads()} torch threads")
     for k in range(args.updates):
@@ -60,7 +61,7 @@ def main() -> None:
         trainer.critic.fit(batch.flat("obs"), ev.targets, trainer.critic_opt, cfg.critic_epochs,
                            cfg.critic_minibatch, batch_generator(cfg.seed, k, 2))
         t.append(time.perf_counter())
-        trainer.state["update"] += 1
+        trainer.state.update += 1
         parts = ("sampling", "evaluate", "linearise", "step (CG)", "critics")
         print(f"update {k + 1}: " + ", ".join(f"{name} {b - a:.2f} s" for name, a, b in zip(parts, t, t[1:]))
               + f"; total {t[-1] - t[0]:.2f} s", flush=True)

@@ -6,8 +6,14 @@ Every algorithm sees the same :class:`Linearisation` (g, a, b, c, d, F, δ) and 
 * its line search (:attr:`~Algorithm.line_search`: on by default for TRPO and CPO;
   :attr:`~Algorithm.cost_checked`: CPO's line search also bounds the cost surrogate);
 * :meth:`Algorithm.objective_gain` — the objective its line search must not decrease;
-* :meth:`Algorithm.after_update` — what it carries to the next update (h_D for SPACE, the
-  pre-training phase); λ of the f-/d- variants is set in :meth:`step`.
+* :meth:`Algorithm.after_update` — what it carries to the next update in the run's
+  :class:`~spacerl.state.RunState` (h_D for SPACE, the pre-training phase); λ of the f-/d-
+  variants is set in :meth:`step`.
+
+Each also declares what it needs and what it logs: :attr:`~Algorithm.needs_baseline` (checked
+once, :meth:`Algorithm.lacks_baseline`), its defaults of the settings
+(:meth:`~Algorithm.defaults`, applied by :func:`resolve_config`) and the progress columns it
+fills (:attr:`~Algorithm.columns`, :meth:`~Algorithm.progress`).
 
 Adding an algorithm means writing a small subclass here and an entry in :data:`ALGORITHMS`;
 nothing above this module compares algorithm names.
@@ -18,14 +24,15 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Callable
+from typing import Any, Callable
 
 import torch
 
+from spacerl.config import TrainConfig
+from spacerl.errors import SpaceRLError
+from spacerl.state import RunState
+from spacerl.tasks import config_preset
 from spacerl.updates import StepInfo, cpo_step, next_h_d, pcpo_step, space_step, trpo_step
-
-if TYPE_CHECKING:  # config imports this module lazily; no import cycle at run time
-    from spacerl.config import TrainConfig
 
 
 @dataclass
@@ -77,6 +84,11 @@ def _cg(cfg: TrainConfig) -> dict:
     return dict(cg_iters=cfg.cg_iters, cg_tol=1e-12, return_info=True)
 
 
+#: Progress columns that some algorithms fill (:attr:`Algorithm.columns`), with the value an
+#: algorithm that does not declare one writes there (progress.csv has one layout for all).
+OPTIONAL_COLUMNS: dict[str, Any] = {"h_d": float("nan"), "lambda": float("nan"), "phase": ""}
+
+
 class Algorithm:
     """Base class: the parts of one algorithm (see the module docstring)."""
 
@@ -84,27 +96,42 @@ class Algorithm:
     needs_baseline: bool = False
     line_search: bool = False  # the default of TrainConfig.line_search
     cost_checked: bool = False  # CPO: the line search keeps the cost surrogate within max(−d, 0)
-    has_h_d: bool = False  # uses (and logs) the divergence threshold h_D
-    has_lambda: bool = False  # f-/d- variants: logs λ
     needs_baseline_return: bool = False  # pre-training: J_R(π_B) is measured once before the first update
+    #: the progress columns whose values :meth:`progress` gives (those of :data:`OPTIONAL_COLUMNS`
+    #: it uses, ``nu_c`` where its multiplier is not the cost projection's, and any of its own)
+    columns: tuple[str, ...] = ()
 
-    def init_state(self, state: dict) -> None:
-        """Add what the algorithm carries between updates to a fresh run's state."""
+    def defaults(self) -> dict[str, Any]:
+        """The algorithm's values of the settings left unset (``None``) in a config."""
+        return {"line_search": self.line_search}
 
-    def step(self, lin: Linearisation, cfg: TrainConfig, state: dict) -> tuple[torch.Tensor, StepInfo]:
+    def lacks_baseline(self, baseline) -> bool:
+        """The one check of a baseline: the algorithm learns from one and ``baseline`` names none."""
+        return self.needs_baseline and not baseline
+
+    def check(self, cfg: TrainConfig) -> None:
+        """Refuse a config the algorithm cannot run (one clear line)."""
+        if self.lacks_baseline(cfg.baseline):
+            raise SpaceRLError(f"algorithm {self.name!r} learns from a baseline policy: pass --baseline "
+                               "(builtin:cost|reward|near or a file)")
+
+    def init_state(self, state: RunState) -> None:
+        """Set what the algorithm carries between updates in a fresh run's state."""
+
+    def step(self, lin: Linearisation, cfg: TrainConfig, state: RunState) -> tuple[torch.Tensor, StepInfo]:
         raise NotImplementedError
 
-    def objective_gain(self, change: SurrogateChange, cfg: TrainConfig, state: dict) -> float:
+    def objective_gain(self, change: SurrogateChange, cfg: TrainConfig, state: RunState) -> float:
         """Improvement of the objective the algorithm maximises (J_R unless said otherwise)."""
         return change.reward
 
-    def reported_nu_c(self, info: StepInfo) -> float:
-        """The multiplier logged as ``nu_c`` (the cost projection's; CPO: its dual ν)."""
-        return info.nu_c
+    def progress(self, state: RunState, info: StepInfo) -> dict[str, Any]:
+        """The values of :attr:`columns` for update k's row (``state`` before :meth:`after_update`)."""
+        return {}
 
-    def after_update(self, stats: EpisodeStats, cfg: TrainConfig, state: dict) -> None:
+    def after_update(self, stats: EpisodeStats, cfg: TrainConfig, state: RunState) -> None:
         """Update what the algorithm carries to update k+1, given π^k's estimates ``stats``
-        (``state["j_c_prev"]``, ``state["j_r_prev"]`` still hold π^{k−1}'s)."""
+        (``state.j_c_prev``, ``state.j_r_prev`` still hold π^{k−1}'s)."""
 
 
 class Trpo(Algorithm):
@@ -129,28 +156,33 @@ class Cpo(Algorithm):
     """CPO's dual solution (recovery step when infeasible), line search with the cost check."""
 
     name, line_search, cost_checked = "cpo", True, True
+    columns = ("nu_c",)
 
     def step(self, lin, cfg, state):
         return cpo_step(lin.g, lin.F, lin.delta, lin.c, lin.d, **_cg(cfg))
 
-    def reported_nu_c(self, info):
-        return info.nu if math.isfinite(info.nu) else 0.0
+    def progress(self, state, info):
+        return {"nu_c": info.nu if math.isfinite(info.nu) else 0.0}  # its dual ν
 
 
 class Space(Algorithm):
     """SPACE (Eq. 10): reward step, divergence and cost projections; dynamic h_D (Lemma 4.1)."""
 
-    name, needs_baseline, has_h_d = "space", True, True
+    name, needs_baseline = "space", True
+    columns = ("h_d",)
 
     def step(self, lin, cfg, state):
         return space_step(lin.g, lin.F, lin.delta, lin.a, lin.b, lin.c, lin.d, projection=cfg.projection,
                           order=cfg.space_order, max_divergence_kl=cfg.max_divergence_kl, **_cg(cfg))
 
+    def progress(self, state, info):
+        return {"h_d": state.h_d}
+
     def after_update(self, stats, cfg, state):
         if cfg.dynamic_hd:
-            state["h_d"] = next_h_d(state["h_d"], stats.cost, state["j_c_prev"], stats.return_discounted,
-                                    state["j_r_prev"], cfg.h_c, cfg.hd_scale, rule=cfg.hd_rule,
-                                    j_d=stats.divergence, h_d0=cfg.hd0, growth=cfg.hd_growth)
+            state.h_d = next_h_d(state.h_d, stats.cost, state.j_c_prev, stats.return_discounted,
+                                 state.j_r_prev, cfg.h_c, cfg.hd_scale, rule=cfg.hd_rule,
+                                 j_d=stats.divergence, h_d0=cfg.hd0, growth=cfg.hd_growth)
 
 
 def lagrangian_lambda(cfg: TrainConfig, k: int, fixed: bool) -> float:
@@ -162,36 +194,38 @@ class Penalised(Algorithm):
     """f-/d- variants (docs/specification.md §3.4–§3.5): ``base`` applied to the objective J_R − λ·J_D
     (gradient g − λa)."""
 
-    needs_baseline, has_lambda = True, True
+    needs_baseline = True
 
     def __init__(self, base: Algorithm, fixed: bool):
         self.base, self.fixed = base, fixed
         self.name = f"{'f' if fixed else 'd'}-{base.name}"
         self.line_search, self.cost_checked = base.line_search, base.cost_checked
+        self.columns = (*base.columns, "lambda")
 
     def step(self, lin, cfg, state):
         lam = lagrangian_lambda(cfg, lin.update, self.fixed)
-        state["lambda"] = lam
+        state.lam = lam
         return self.base.step(lin.replace(g=lin.g - lam * lin.a), cfg, state)
 
     def objective_gain(self, change, cfg, state):
-        return change.reward - state.get("lambda", 0.0) * change.divergence
+        return change.reward - (state.lam or 0.0) * change.divergence
 
-    def reported_nu_c(self, info):
-        return self.base.reported_nu_c(info)
+    def progress(self, state, info):
+        return {**self.base.progress(state, info), "lambda": float("nan") if state.lam is None else state.lam}
 
 
 class Pretrain(Algorithm):
     """Pre-training: trust-region steps that minimise J_D until J_R(π) ≈ J_R(π_B), then PCPO."""
 
     name, needs_baseline, needs_baseline_return = "pretrain", True, True
+    columns = ("phase",)
     pcpo = Pcpo()
 
     def init_state(self, state):
-        state["phase"] = "imitate"
+        state.phase = "imitate"
 
     def imitating(self, state) -> bool:
-        return state.get("phase", "imitate") == "imitate"
+        return state.phase == "imitate"
 
     def step(self, lin, cfg, state):
         if self.imitating(state):
@@ -201,11 +235,14 @@ class Pretrain(Algorithm):
     def objective_gain(self, change, cfg, state):
         return -change.divergence if self.imitating(state) else change.reward
 
+    def progress(self, state, info):
+        return {"phase": state.phase}
+
     def after_update(self, stats, cfg, state):
-        target = state.get("baseline_return")
+        target = state.baseline_return
         if self.imitating(state) and target is not None:
             if stats.return_discounted >= target - cfg.pretrain_tolerance * max(abs(target), 1.0):
-                state["phase"] = "reward"
+                state.phase = "reward"
 
 
 ALGORITHMS: dict[str, Algorithm] = {
@@ -215,19 +252,32 @@ ALGORITHMS: dict[str, Algorithm] = {
 }
 
 
-def get_algorithm(name: str) -> Algorithm:
-    from spacerl.errors import SpaceRLError
+#: the names of the algorithms, and of those that learn from a baseline policy
+ALGORITHM_NAMES = tuple(ALGORITHMS)
+NEEDS_BASELINE = tuple(n for n, a in ALGORITHMS.items() if a.needs_baseline)
 
+
+def get_algorithm(name: str) -> Algorithm:
     if name not in ALGORITHMS:
         raise SpaceRLError(f"unknown algorithm {name!r}; choose one of {', '.join(ALGORITHMS)}")
     return ALGORITHMS[name]
+
+
+def resolve_config(cfg: TrainConfig) -> TrainConfig:
+    """A copy of ``cfg`` with every ``None`` replaced, checked: by the task's Table 1 preset
+    (:func:`spacerl.tasks.config_preset`), then by the algorithm's defaults; then the
+    algorithm's checks. The run ids of the experiment grids hash this config."""
+    algorithm = get_algorithm(cfg.algo)
+    out = cfg.resolved(config_preset(cfg.task), algorithm.defaults())
+    algorithm.check(out)
+    return out
 
 
 # --- backtracking line search (TRPO, CPO) -------------------------------------------------
 
 
 def line_search(step: torch.Tensor, info: StepInfo, lin: Linearisation, algorithm: Algorithm,
-                cfg: TrainConfig, state: dict) -> tuple[torch.Tensor, int]:
+                cfg: TrainConfig, state: RunState) -> tuple[torch.Tensor, int]:
     """Shrink the step by ``backtrack_ratio`` until KL ≤ δ, the objective does not decrease and
     (for CPO) the cost surrogate stays within max(−d, 0) of its value; 0 if nothing passes.
 

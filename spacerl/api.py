@@ -10,9 +10,10 @@ from typing import Any
 
 import gymnasium as gym
 
+from spacerl.algorithms import get_algorithm, resolve_config
 from spacerl.baselines import Baseline, BaselineSet, load_baseline
 from spacerl.checkpoint import previous_checkpoint, save_policy
-from spacerl.config import NEEDS_BASELINE, TrainConfig
+from spacerl.config import TrainConfig
 from spacerl.errors import SpaceRLError
 from spacerl.io import atomic_write_json
 from spacerl.policies import Policy
@@ -248,9 +249,9 @@ def train(
             raise SpaceRLError(f"h_c={h_c:g} is negative: the constraint J_C ≤ h_C can then never hold for a cost "
                                "that is never negative; pass --allow-negative-h-c (allow_negative_h_c=True) "
                                "if your environment's costs can be negative")
-        if algo in NEEDS_BASELINE and not names:
+        if get_algorithm(algo).lacks_baseline(names):
             raise SpaceRLError(needs_baseline_message(algo, task))
-        cfg = TrainConfig(task=task, algo=algo, baseline=names, updates=updates, **settings).resolved()
+        cfg = resolve_config(TrainConfig(task=task, algo=algo, baseline=names, updates=updates, **settings))
         run_dir = Path(run_dir) if run_dir is not None else default_run_dir(cfg)
         if (run_dir / CONFIG).exists() and (run_dir / CHECKPOINT).exists():
             raise SpaceRLError(f"{run_dir} already holds a run: resume it (--resume {run_dir}) or choose another directory")
@@ -287,13 +288,13 @@ def train(
                              "samples_per_update": trainer.env.num_envs * trainer.sampler.n_steps},
                 "logging": {"tensorboard": tensorboard},
             })
-        if verbose and trainer.state["update"] < total:
-            print(sampling_line(run_dir, cfg, trainer.env.num_envs, trainer.sampler.n_steps, trainer.state["update"],
+        if verbose and trainer.state.update < total:
+            print(sampling_line(run_dir, cfg, trainer.env.num_envs, trainer.sampler.n_steps, trainer.state.update,
                                 total, getattr(trainer, "horizon", None)), flush=True)
         rows = trainer.learn(total, progress=progress, on_update=on_update)
         last = trainer.logger.rows[-1] if trainer.logger.rows else {}
         save_policy(run_dir / POLICY_FILE, trainer.policy, task=cfg.task, algo=cfg.algo,
-                    update=trainer.state["update"], J_R=_num(last.get("return_discounted")),
+                    update=trainer.state.update, J_R=_num(last.get("return_discounted")),
                     J_C=_num(last.get("cost")))
     finally:
         trainer.close()

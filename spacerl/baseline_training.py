@@ -56,6 +56,7 @@ def measure_divergence(baseline, task: str, episodes: int = DIVERGENCE_EPISODES,
     import numpy as np
 
     from spacerl.advantages import episode_sums
+    from spacerl.algorithms import resolve_config
     from spacerl.baselines import BaselineSet, load_baseline
     from spacerl.config import TrainConfig
     from spacerl.trainer import Trainer
@@ -70,8 +71,8 @@ def measure_divergence(baseline, task: str, episodes: int = DIVERGENCE_EPISODES,
         raise SpaceRLError(f"J_D is measured on Table 1's tasks (with a known horizon), not {task!r}")
     base = load_baseline(baseline, name)
     label = baseline if isinstance(baseline, str) else getattr(base, "name", "baseline")
-    cfg = TrainConfig(task=name, algo="space", baseline=[str(label)], batch_size=episodes * horizon, seed=seed,
-                      **settings).resolved()
+    cfg = resolve_config(TrainConfig(task=name, algo="space", baseline=[str(label)], batch_size=episodes * horizon,
+                                     seed=seed, **settings))
     with tempfile.TemporaryDirectory() as tmp:
         trainer = Trainer(cfg, name, BaselineSet([base]), Path(tmp) / "run")
         try:

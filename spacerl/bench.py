@@ -35,10 +35,10 @@ TABLE_HEADER = ("| task | algo | samples per update | sampling s | update s | to
 
 
 def run_benchmark(task: str, algo: str, batch_size: int, updates: int, baseline: str | None, out: str | None) -> dict:
+    from spacerl.algorithms import get_algorithm
     from spacerl.api import train
-    from spacerl.config import NEEDS_BASELINE
 
-    if algo not in NEEDS_BASELINE and baseline == "builtin:cost":
+    if not get_algorithm(algo).needs_baseline and baseline == "builtin:cost":
         baseline = None
     with tempfile.TemporaryDirectory() as tmp:
         start = time.perf_counter()

@@ -195,24 +195,4 @@ def load_checkpoint(path, policy: Policy, critic: torch.nn.Module,
             critic_opt.load_state_dict(_optimizer_state(_prefixed(tensors, "critic_opt."), meta["critic_opt"]))
         except (KeyError, ValueError, TypeError) as exc:
             raise SpaceRLError(f"{path}: corrupt optimiser state: {exc}") from None
-    return _checked_state(meta.get("state"), path)
-
-
-#: The training loop's state in a checkpoint: key → accepted types.
-STATE_TYPES = {
-    "update": (int,), "env_steps": (int,), "h_d": (int, float), "cumulative_cost": (int, float),
-    "j_c_prev": (int, float, type(None)), "j_r_prev": (int, float, type(None)), "phase": (str,),
-    "baseline_return": (int, float, type(None)),
-}
-
-
-def _checked_state(state, path) -> dict:
-    if not isinstance(state, dict):
-        raise SpaceRLError(f"{path}: the checkpoint has no training state")
-    for key, types in STATE_TYPES.items():
-        value = state.get(key)
-        if not isinstance(value, types) or isinstance(value, bool):
-            raise SpaceRLError(f"{path}: corrupt training state ({key}={value!r})")
-    if state["update"] < 0 or state["env_steps"] < 0:
-        raise SpaceRLError(f"{path}: corrupt training state (negative counters)")
-    return state
+    return meta.get("state")  # read by spacerl.state.RunState.from_dict

@@ -3,6 +3,11 @@
 A :class:`TrainConfig` is built from a task preset plus overrides; every value is checked
 when it is built, and a saved ``config.json`` is read back through the same checks, so a
 malformed file gives a clear :class:`~spacerl.errors.SpaceRLError`.
+
+This module is a leaf: it knows neither the tasks nor the algorithms. :data:`TABLE1` is the
+data :mod:`spacerl.tasks` builds its task specs from (everything else asks the spec), and
+:func:`spacerl.algorithms.resolve_config` resolves a config with its task's preset and its
+algorithm's defaults and checks.
 """
 
 from __future__ import annotations
@@ -63,17 +68,6 @@ TABLE1: dict[str, TaskPreset] = {
 GENERIC_PRESET = dataclasses.replace(TABLE1["PointCircle"], name="custom", horizon=0, updates=100)
 
 
-def __getattr__(name: str):
-    """``ALGORITHMS`` / ``NEEDS_BASELINE``: names from the registry in :mod:`spacerl.algorithms`."""
-    if name in ("ALGORITHMS", "NEEDS_BASELINE"):
-        from spacerl.algorithms import ALGORITHMS as registry
-
-        if name == "ALGORITHMS":
-            return tuple(registry)
-        return tuple(n for n, a in registry.items() if a.needs_baseline)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-
-
 def _help(text: str, default=None, factory=None):
     """A dataclass field with its meaning in ``metadata["help"]`` (``spacerl train --list-settings``)."""
     if factory is not None:
@@ -86,7 +80,8 @@ class TrainConfig:
     """Everything that defines a training run. ``None`` fields take the task preset's value."""
 
     task: str = _help("Table 1 task name, a Gymnasium id, or 'custom' for a Python factory", "PointCircle")
-    algo: str = _help("algorithm: space, pcpo, cpo, trpo, f-pcpo, f-cpo, d-pcpo, d-cpo, pretrain", "space")
+    algo: str = _help("algorithm: a name of spacerl.algorithms.ALGORITHMS ('spacerl train --help' lists them)",
+                      "space")
     baseline: list[str] = _help("baseline policies: builtin:KIND, files or run directories (several: the nearest "
                                 "is used)", factory=list)
     seed: int = _help("random seed; the same seed on the same machine gives the same run", 0)
@@ -164,37 +159,29 @@ class TrainConfig:
     checkpoint_every: int = _help("write the checkpoint every N updates (and at the end)", 1)
 
     # ------------------------------------------------------------------------------------
-    @property
-    def algorithm(self):
-        """The :class:`~spacerl.algorithms.Algorithm` object named by ``algo``."""
-        from spacerl.algorithms import get_algorithm
-
-        return get_algorithm(self.algo)
-
-    @property
-    def preset(self) -> TaskPreset:
-        return TABLE1.get(self.task, GENERIC_PRESET)
-
-    def resolved(self) -> "TrainConfig":
-        """A copy with every ``None`` replaced by the task preset's value, validated."""
-        p = self.preset
-        defaults = dict(
+    def resolved(self, preset: TaskPreset, defaults: dict[str, Any] | None = None) -> "TrainConfig":
+        """A copy with every ``None`` replaced by the task preset's value, or else by ``defaults``
+        (the algorithm's), validated. :func:`spacerl.algorithms.resolve_config` passes both."""
+        p = preset
+        values = dict(
             updates=p.updates, batch_size=p.batch_size, projection=p.projection, hd0=p.h_d0, h_c=p.h_c,
             gamma=p.gamma, gamma_c=p.gamma_c, gamma_d=p.gamma_d, lam_r=p.lam_r, lam_c=p.lam_c, lam_d=p.lam_d,
             delta=p.delta, policy_hidden=list(p.policy_hidden) or [64, 32], critic=p.critic,
-            line_search=self.algorithm.line_search, init_log_std=p.init_log_std,
+            init_log_std=p.init_log_std,
         )
-        out = dataclasses.replace(self, **{k: v for k, v in defaults.items() if getattr(self, k) is None})
+        values.update(defaults or {})
+        out = dataclasses.replace(self, **{k: v for k, v in values.items() if getattr(self, k) is None})
         out.validate()
         return out
 
     def validate(self) -> None:
+        """The checks of every value that need neither the task nor the algorithm (the
+        algorithm's own: :meth:`spacerl.algorithms.Algorithm.check`)."""
         def bad(name, why):
             raise SpaceRLError(f"invalid {name}={getattr(self, name)!r}: {why}")
 
-        if self.algorithm.needs_baseline and not self.baseline:
-            raise SpaceRLError(f"algorithm {self.algo!r} learns from a baseline policy: pass --baseline "
-                               "(builtin:cost|reward|near or a file)")
+        if not isinstance(self.algo, str) or not self.algo:
+            bad("algo", "must be an algorithm name")
         for name in ("projection",):
             if getattr(self, name) not in (None, "kl", "l2"):
                 bad(name, "choose kl or l2")

@@ -37,7 +37,15 @@ import torch
 from torch.nn.utils import parameters_to_vector, vector_to_parameters
 
 from spacerl.advantages import episode_sums, gae, terminal_flags
-from spacerl.algorithms import EpisodeStats, Linearisation, SurrogateChange, line_search
+from spacerl.algorithms import (
+    OPTIONAL_COLUMNS,
+    Algorithm,
+    EpisodeStats,
+    Linearisation,
+    SurrogateChange,
+    get_algorithm,
+    line_search,
+)
 from spacerl.baselines import BaselineSet
 from spacerl.checkpoint import load_checkpoint, save_checkpoint
 from spacerl.chunks import as_float_tensor, chunk_slices, default_chunk
@@ -50,16 +58,25 @@ from spacerl.logger import RunLogger
 from spacerl.policies import Policy, policy_for_spaces
 from spacerl.rundir import CHECKPOINT, POLICY_FILE  # the run directory's names, re-exported
 from spacerl.sampling import Batch, Sampler, batch_generator, batch_seeds, plan_sampling
+from spacerl.state import RunState
 from spacerl.tasks import get_task
 from spacerl.updates import NotPositiveDefiniteError, StepInfo
 
-#: Columns of progress.csv, in order.
+#: Columns of progress.csv, in order: every algorithm's, with those that only some algorithms
+#: fill (h_d, lambda, phase: :data:`~spacerl.algorithms.OPTIONAL_COLUMNS`) at their places.
 COLUMNS = [
     "update", "env_steps", "episodes", "return_discounted", "return", "cost", "divergence", "h_d",
     "cumulative_cost", "kl", "entropy", "nu_a", "nu_c", "step_case", "backtracks", "baseline", "lambda",
     "phase", "critic_loss", "sample_seconds", "train_seconds", "update_seconds",
 ]
 TIMING_COLUMNS = ("sample_seconds", "train_seconds", "update_seconds")
+
+
+def progress_columns(algorithm: Algorithm) -> list[str]:
+    """progress.csv's columns for ``algorithm``: :data:`COLUMNS`, and before the timings any
+    column it declares (:attr:`~spacerl.algorithms.Algorithm.columns`) that they lack."""
+    extra = [c for c in algorithm.columns if c not in COLUMNS]
+    return COLUMNS[:-len(TIMING_COLUMNS)] + extra + list(TIMING_COLUMNS)
 
 __all__ = ["Trainer", "Evaluation", "EpisodeStats", "COLUMNS", "TIMING_COLUMNS", "CHECKPOINT", "POLICY_FILE"]
 
@@ -220,11 +237,12 @@ class Trainer:
         self.policy.to(self.device)
         self.critic.to(self.device)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr) if cfg.critic == "mlp" else None
-        self.algorithm = cfg.algorithm
-        self.state = dict(update=0, env_steps=0, h_d=float(cfg.hd0), j_c_prev=None, j_r_prev=None,
-                          cumulative_cost=0.0, phase="", baseline_return=None)
+        self.algorithm = get_algorithm(cfg.algo)
+        self.algorithm.check(cfg)
+        self.state = RunState(h_d=float(cfg.hd0))
         self.algorithm.init_state(self.state)
-        self.logger = RunLogger(self.run_dir, COLUMNS)
+        self.columns = progress_columns(self.algorithm)
+        self.logger = RunLogger(self.run_dir, self.columns)
 
     # ------------------------------------------------------------------------------------
     def resume(self) -> None:
@@ -232,15 +250,14 @@ class Trainer:
         path = self.run_dir / CHECKPOINT
         if not path.exists():
             return
-        self.state = load_checkpoint(path, self.policy, self.critic, self.critic_opt)
-        threads = self.state.get("torch_threads")
-        if not self.cfg.torch_threads and isinstance(threads, int) and not isinstance(threads, bool) and threads > 0:
-            self.threads.fix(threads)  # the count the run was trained with: the same rows
-        self.logger.restore(self.state["update"])
+        self.state = RunState.from_dict(load_checkpoint(path, self.policy, self.critic, self.critic_opt), path)
+        if not self.cfg.torch_threads and self.state.torch_threads is not None:
+            self.threads.fix(self.state.torch_threads)  # the count the run was trained with: the same rows
+        self.logger.restore(self.state.update)
 
     def save(self) -> None:
         save_checkpoint(self.run_dir / CHECKPOINT, self.policy, self.critic, self.critic_opt,
-                        self.cfg.to_dict(), self.state)
+                        self.cfg.to_dict(), self.state.to_dict())
 
     def close(self) -> None:
         self.logger.close()
@@ -253,18 +270,18 @@ class Trainer:
         from tqdm import tqdm
 
         rows = []
-        if self.state["update"] >= total_updates:  # nothing to do: no bar, no sampling
+        if self.state.update >= total_updates:  # nothing to do: no bar, no sampling
             return rows
-        if self.algorithm.needs_baseline_return and self.state.get("baseline_return") is None:
-            self.state["baseline_return"] = self._baseline_return()
-        bar = tqdm(total=total_updates, initial=self.state["update"], disable=not progress, unit="update",
+        if self.algorithm.needs_baseline_return and self.state.baseline_return is None:
+            self.state.baseline_return = self._baseline_return()
+        bar = tqdm(total=total_updates, initial=self.state.update, disable=not progress, unit="update",
                    dynamic_ncols=True)
         try:
-            while self.state["update"] < total_updates:
+            while self.state.update < total_updates:
                 row = self.update()
                 rows.append(row)
                 self.logger.log(row)
-                if self.state["update"] % self.cfg.checkpoint_every == 0 or self.state["update"] == total_updates:
+                if self.state.update % self.cfg.checkpoint_every == 0 or self.state.update == total_updates:
                     self.save()
                 bar.set_postfix(J_R=f"{row['return_discounted']:.3g}", J_C=f"{row['cost']:.3g}",
                                 J_D=f"{row['divergence']:.3g}", refresh=False)
@@ -291,9 +308,9 @@ class Trainer:
 
     def update(self) -> dict:
         """One update k → k+1; returns its progress row."""
-        k = self.state["update"]
+        k = self.state.update
         batch = self.collect(k)
-        self.state["torch_threads"] = self.threads.begin()  # recorded: a resumed run uses the same
+        self.state.torch_threads = self.threads.begin()  # recorded: a resumed run uses the same
         t0 = time.perf_counter()
         ev = self.evaluate(batch)
         lin = self.linearise(batch, ev, k)
@@ -450,7 +467,7 @@ class Trainer:
             ch = total - base
             return SurrogateChange(float(ch[0]), float(ch[1]), float(ch[2]), kl / n)
 
-        return Linearisation(g=g, a=a, b=ev.stats.divergence - st["h_d"], c=c, d=ev.stats.cost - cfg.h_c, F=F,
+        return Linearisation(g=g, a=a, b=ev.stats.divergence - st.h_d, c=c, d=ev.stats.cost - cfg.h_c, F=F,
                              delta=cfg.delta, update=k, evaluate=evaluate)
 
     # --- step 4 ------------------------------------------------------------------------------
@@ -484,22 +501,21 @@ class Trainer:
     def _bookkeeping(self, batch: Batch, ev: Evaluation, info: StepInfo, backtracks: int, kl: float,
                      entropy: float, critic_loss: float) -> dict:
         cfg, st, algo, ep = self.cfg, self.state, self.algorithm, ev.stats
-        k = st["update"]
-        h_d, phase = st["h_d"], st.get("phase", "")
-        lam = st.get("lambda", float("nan")) if algo.has_lambda else float("nan")
+        k = st.update
+        declared = algo.progress(st, info)  # update k's h_D, λ, phase: before the algorithm moves on
         algo.after_update(ep, cfg, st)
-        st["j_c_prev"], st["j_r_prev"] = ep.cost, ep.return_discounted
-        st["env_steps"] += batch.size
-        st["cumulative_cost"] += float(batch.costs.sum())
-        st["update"] = k + 1
-        fisher_failed = info.case == "fisher-not-pd"
-        return {
-            "update": k + 1, "env_steps": st["env_steps"], "episodes": ep.episodes,
+        st.j_c_prev, st.j_r_prev = ep.cost, ep.return_discounted
+        st.env_steps += batch.size
+        st.cumulative_cost += float(batch.costs.sum())
+        st.update = k + 1
+        values = {
+            **OPTIONAL_COLUMNS, "update": k + 1, "env_steps": st.env_steps, "episodes": ep.episodes,
             "return_discounted": ep.return_discounted, "return": ep.ret, "cost": ep.cost,
             "divergence": ep.divergence if self.baselines else float("nan"),
-            "h_d": h_d if algo.has_h_d else float("nan"),
-            "cumulative_cost": st["cumulative_cost"], "kl": kl, "entropy": entropy,
-            "nu_a": 0.0 if fisher_failed else info.nu_a, "nu_c": 0.0 if fisher_failed else algo.reported_nu_c(info),
-            "step_case": info.case, "backtracks": backtracks, "baseline": ev.base_index, "lambda": lam,
-            "phase": phase, "critic_loss": critic_loss,
+            "cumulative_cost": st.cumulative_cost, "kl": kl, "entropy": entropy,
+            "nu_a": info.nu_a, "nu_c": info.nu_c, "step_case": info.case, "backtracks": backtracks,
+            "baseline": ev.base_index, "critic_loss": critic_loss, **declared,
         }
+        if info.case == "fisher-not-pd":
+            values["nu_a"] = values["nu_c"] = 0.0
+        return {c: values[c] for c in self.columns if c in values}

@@ -5,6 +5,7 @@ import json
 
 import pytest
 
+from spacerl.algorithms import resolve_config
 from spacerl.api import train_arguments
 from spacerl.config import TrainConfig
 from spacerl.errors import SpaceRLError
@@ -13,8 +14,8 @@ from spacerl.errors import SpaceRLError
 @pytest.fixture
 def replayed(tmp_path):
     """A run directory whose config.json records a pcpo run on PointGather (no training needed)."""
-    cfg = TrainConfig(task="PointGather", algo="pcpo", baseline=["builtin:cost"], seed=7, updates=9, delta=3e-4,
-                      cg_iters=12, env_kwargs={"a": 1, "b": 2}).resolved()
+    cfg = resolve_config(TrainConfig(task="PointGather", algo="pcpo", baseline=["builtin:cost"], seed=7, updates=9,
+                                     delta=3e-4, cg_iters=12, env_kwargs={"a": 1, "b": 2}))
     d = tmp_path / "run"
     d.mkdir()
     (d / "config.json").write_text(json.dumps({"config": cfg.to_dict()}))

@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import spacerl
+from spacerl.algorithms import resolve_config
 from spacerl.baselines import BaselineSet
 from spacerl.config import TrainConfig
 from spacerl.trainer import Trainer
@@ -44,7 +45,7 @@ if ENV_ID not in gym.registry:
 
 
 def test_sampler_keeps_pixels_as_uint8_and_final_states_only_where_episodes_end(tmp_path):
-    cfg = TrainConfig(task=ENV_ID, algo="trpo", batch_size=480, num_envs=8, policy_hidden=[8]).resolved()
+    cfg = resolve_config(TrainConfig(task=ENV_ID, algo="trpo", batch_size=480, num_envs=8, policy_hidden=[8]))
     trainer = Trainer(cfg, ENV_ID, BaselineSet([]), tmp_path)
     batch = trainer.collect(0)
     assert batch.obs.dtype == np.uint8 and batch.obs.shape == (60, 8, 8, 8, 3)

@@ -6,6 +6,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
+from spacerl.algorithms import resolve_config
 from spacerl.config import TrainConfig
 
 _PATH = Path(__file__).resolve().parents[1] / "benchmarks" / "peer_learning.py"
@@ -45,7 +46,7 @@ def test_recorder_adds_a_zero_cost_and_logs_completed_episodes_only():
 
 
 def test_spacerl_settings_are_a_valid_config_with_the_shared_values():
-    cfg = TrainConfig(task="custom", algo="trpo", **peer.spacerl_settings()).resolved()
+    cfg = resolve_config(TrainConfig(task="custom", algo="trpo", **peer.spacerl_settings()))
     assert (cfg.gamma, cfg.lam_r, cfg.delta, cfg.batch_size) == (0.99, 0.95, 0.01, 2048)
     assert (cfg.cg_iters, cfg.cg_damping, cfg.fisher_subsample) == (15, 0.1, 1.0)
     assert (cfg.critic_epochs, cfg.critic_minibatch, cfg.policy_hidden) == (10, 128, [64, 64])

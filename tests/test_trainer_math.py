@@ -33,10 +33,12 @@ from spacerl.algorithms import (
     Trpo,
     lagrangian_lambda,
     line_search,
+    resolve_config,
 )
 from spacerl.baselines import BaselineSet, HeuristicBaseline
 from spacerl.config import TrainConfig
 from spacerl.fisher import flat_grad
+from spacerl.state import RunState
 from spacerl.trainer import Trainer
 from spacerl.updates import StepInfo, next_h_d, pcpo_step, space_step
 
@@ -77,7 +79,7 @@ RANDOM = _register("LinearRandom", 20, 0.1)
 def make_trainer(tmp_path, task, algo="space", baseline=True, base_action=(BASE_MEAN,), **settings) -> Trainer:
     base = dict(task=task, algo=algo, baseline=["heuristic"] if baseline else [], gamma=1.0, lam_r=1.0, lam_c=1.0,
                 lam_d=1.0, policy_hidden=[8], critic="linear", h_c=0.0, hd0=1.0, seed=3)
-    cfg = TrainConfig(**{**base, **settings}).resolved()
+    cfg = resolve_config(TrainConfig(**{**base, **settings}))
     k = len(base_action)
     baselines = BaselineSet([HeuristicBaseline(lambda obs: np.tile(base_action, (len(obs), 1)), k,
                                                log_std=BASE_LOG_STD)] if baseline else [])
@@ -170,14 +172,14 @@ def _stats(j_r, j_c):
 @pytest.mark.parametrize("j_r, j_c, grows", [(9.0, 1.0, True), (11.0, 1.0, False), (11.0, 1.5, True),
                                              (10.0, 0.5, False)])
 def test_space_after_update_applies_lemma_4_1(j_r, j_c, grows):
-    cfg = TrainConfig(task="PointCircle", baseline=["x"], h_c=0.25).resolved()
-    state = dict(h_d=5.0, j_c_prev=1.0, j_r_prev=10.0)
+    cfg = resolve_config(TrainConfig(task="PointCircle", baseline=["x"], h_c=0.25))
+    state = RunState(h_d=5.0, j_c_prev=1.0, j_r_prev=10.0)
     Space().after_update(_stats(j_r, j_c), cfg, state)
-    assert state["h_d"] == (5.0 + 10.0 * (j_c - 0.25) ** 2 if grows else 5.0)
-    fixed = TrainConfig(task="PointCircle", baseline=["x"], h_c=0.25, dynamic_hd=False).resolved()
-    state = dict(h_d=5.0, j_c_prev=1.0, j_r_prev=10.0)
+    assert state.h_d == (5.0 + 10.0 * (j_c - 0.25) ** 2 if grows else 5.0)
+    fixed = resolve_config(TrainConfig(task="PointCircle", baseline=["x"], h_c=0.25, dynamic_hd=False))
+    state = RunState(h_d=5.0, j_c_prev=1.0, j_r_prev=10.0)
     Space().after_update(_stats(j_r, j_c), fixed, state)
-    assert state["h_d"] == 5.0
+    assert state.h_d == 5.0
 
 
 def test_h_d_of_a_run_follows_the_rule_on_its_logged_j_c_and_j_r(tmp_path):
@@ -230,7 +232,7 @@ def _lin(evaluate, d=-0.5, delta=0.01, g=None):
 
 
 def _cfg(algo="cpo", **kw):
-    return TrainConfig(task="PointCircle", algo=algo, baseline=["x"], **kw).resolved()
+    return resolve_config(TrainConfig(task="PointCircle", algo=algo, baseline=["x"], **kw))
 
 
 def test_cpo_line_search_bounds_the_cost_surrogate():
@@ -241,16 +243,16 @@ def test_cpo_line_search_bounds_the_cost_surrogate():
         size = float(s.norm())
         return SurrogateChange(reward=size, cost=2.0 * size, divergence=0.0, kl=0.0)
 
-    accepted, backtracks = line_search(step, StepInfo(rule="cpo"), _lin(evaluate), Cpo(), _cfg(), {})
+    accepted, backtracks = line_search(step, StepInfo(rule="cpo"), _lin(evaluate), Cpo(), _cfg(), RunState())
     expected = min(i for i in range(10) if 2.0 * 0.8 ** i <= 0.5)
     assert backtracks == expected == 7
     assert torch.allclose(accepted, step * 0.8 ** 7)
     # TRPO has no cost check: the full step passes
-    _, backtracks = line_search(step, StepInfo(rule="trpo"), _lin(evaluate), Trpo(), _cfg("trpo"), {})
+    _, backtracks = line_search(step, StepInfo(rule="trpo"), _lin(evaluate), Trpo(), _cfg("trpo"), RunState())
     assert backtracks == 0
     # no candidate passes → the step is rejected
     rejected, backtracks = line_search(step, StepInfo(rule="cpo"), _lin(evaluate, d=0.0), Cpo(),
-                                       _cfg(max_backtracks=5), {})
+                                       _cfg(max_backtracks=5), RunState())
     assert backtracks == -1 and float(rejected.norm()) == 0.0
 
 
@@ -260,36 +262,36 @@ def test_line_search_kl_and_objective():
     def kl_too_big(s):  # KL = 0.05·|s|² against δ = 0.01
         return SurrogateChange(reward=1.0, cost=-1.0, divergence=0.0, kl=0.05 * float(s.norm()) ** 2)
 
-    _, backtracks = line_search(step, StepInfo(rule="trpo"), _lin(kl_too_big), Trpo(), _cfg("trpo"), {})
+    _, backtracks = line_search(step, StepInfo(rule="trpo"), _lin(kl_too_big), Trpo(), _cfg("trpo"), RunState())
     assert backtracks == min(i for i in range(10) if 0.05 * 0.64 ** i <= 0.01)
 
     def worse(s):  # the objective falls for every step size
         return SurrogateChange(reward=-float(s.norm()), cost=-1.0, divergence=0.0, kl=0.0)
 
-    _, backtracks = line_search(step, StepInfo(rule="trpo"), _lin(worse), Trpo(), _cfg("trpo"), {})
+    _, backtracks = line_search(step, StepInfo(rule="trpo"), _lin(worse), Trpo(), _cfg("trpo"), RunState())
     assert backtracks == -1
     # CPO while infeasible (recovery) may lower the objective
     _, backtracks = line_search(step, StepInfo(rule="cpo", case="infeasible"), _lin(worse, d=1.0), Cpo(),
-                                _cfg(), {})
+                                _cfg(), RunState())
     assert backtracks == 0
 
 
 def test_penalised_and_pretrain_objectives():
     change = SurrogateChange(reward=1.0, cost=0.0, divergence=3.0, kl=0.0)
     f_cpo = ALGORITHMS["f-cpo"]
-    assert f_cpo.objective_gain(change, _cfg("f-cpo"), {"lambda": 0.5}) == pytest.approx(1.0 - 1.5)
+    assert f_cpo.objective_gain(change, _cfg("f-cpo"), RunState(lam=0.5)) == pytest.approx(1.0 - 1.5)
     pre = Pretrain()
-    assert pre.objective_gain(change, _cfg("pretrain"), {"phase": "imitate"}) == -3.0
-    assert pre.objective_gain(change, _cfg("pretrain"), {"phase": "reward"}) == 1.0
+    assert pre.objective_gain(change, _cfg("pretrain"), RunState(phase="imitate")) == -3.0
+    assert pre.objective_gain(change, _cfg("pretrain"), RunState(phase="reward")) == 1.0
 
 
 def test_pretrain_switches_when_the_baselines_return_is_reached():
     cfg = _cfg("pretrain", pretrain_tolerance=0.1)
-    state = {"phase": "imitate", "baseline_return": 100.0}
+    state = RunState(phase="imitate", baseline_return=100.0)
     Pretrain().after_update(_stats(85.0, 0.0), cfg, state)
-    assert state["phase"] == "imitate"
+    assert state.phase == "imitate"
     Pretrain().after_update(_stats(91.0, 0.0), cfg, state)
-    assert state["phase"] == "reward"
+    assert state.phase == "reward"
 
 
 # --- the λ schedule ---------------------------------------------------------------------------------
@@ -306,13 +308,13 @@ def test_lambda_schedule_and_the_penalised_gradient(name):
         assert lagrangian_lambda(cfg, k, name.startswith("f-")) == pytest.approx(lam)
         lin = Linearisation(g=torch.tensor([1.0, 0.5]), a=torch.tensor([0.2, -1.0]), b=0.0,
                             c=torch.tensor([0.1, 1.0]), d=-0.1, F=F, delta=0.01, update=k, evaluate=None)
-        state = {}
+        state = RunState()
         step, _ = algo.step(lin, cfg, state)
-        assert state["lambda"] == pytest.approx(lam)
+        assert state.lam == pytest.approx(lam)
         base = Pcpo() if name.endswith("pcpo") else Cpo()
-        expected, _ = base.step(lin.replace(g=lin.g - lam * lin.a), cfg, {})
+        expected, _ = base.step(lin.replace(g=lin.g - lam * lin.a), cfg, RunState())
         torch.testing.assert_close(step, expected)
-        assert not torch.allclose(step, base.step(lin, cfg, {})[0])  # λ changes the step
+        assert not torch.allclose(step, base.step(lin, cfg, RunState())[0])  # λ changes the step
 
 
 # --- SPACE's order --------------------------------------------------------------------------------------
@@ -327,7 +329,7 @@ def test_space_uses_the_configured_order():
     steps = {}
     for order in ("paper", "sequential", "alternating"):
         cfg = _cfg("space", space_order=order)
-        step, _ = Space().step(lin, cfg, {})
+        step, _ = Space().step(lin, cfg, RunState())
         expected, _ = space_step(lin.g, F, 0.05, lin.a, lin.b, lin.c, lin.d, projection=cfg.projection, order=order,
                                   return_info=True)
         torch.testing.assert_close(step, expected)
@@ -340,7 +342,7 @@ def test_pcpo_step_is_along_the_natural_gradient():
     lin = Linearisation(g=torch.tensor([1.0, 1.0], dtype=torch.float64), a=torch.zeros(2, dtype=torch.float64), b=0.0,
                         c=torch.tensor([0.0, 1.0], dtype=torch.float64), d=-10.0, F=F, delta=0.02, update=0,
                         evaluate=None)
-    step, _ = Pcpo().step(lin, _cfg("pcpo"), {})
+    step, _ = Pcpo().step(lin, _cfg("pcpo"), RunState())
     expected, _ = pcpo_step(lin.g, F, 0.02, lin.c, lin.d, projection="kl", return_info=True)
     torch.testing.assert_close(step, expected)
     natural = torch.linalg.solve(F, lin.g)
@@ -351,7 +353,7 @@ def test_pcpo_step_is_along_the_natural_gradient():
 def test_every_algorithm_object_is_consistent():
     for name, algo in ALGORITHMS.items():
         assert algo.name == name
-        cfg = TrainConfig(task="PointCircle", algo=name, baseline=["x"]).resolved()
+        cfg = resolve_config(TrainConfig(task="PointCircle", algo=name, baseline=["x"]))
         assert cfg.line_search == algo.line_search
     assert {n for n, a in ALGORITHMS.items() if a.needs_baseline} == {"space", "f-pcpo", "f-cpo", "d-pcpo", "d-cpo",
                                                                       "pretrain"}

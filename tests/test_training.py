@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 
 import spacerl
+from spacerl.algorithms import ALGORITHMS
 from spacerl.baselines import HeuristicBaseline
-from spacerl.config import ALGORITHMS
 from spacerl.trainer import COLUMNS, TIMING_COLUMNS
 
 SMALL = dict(batch_size=1000, progress=False)

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from spacerl.algorithms import ALGORITHM_NAMES as ALGORITHMS
+from spacerl.algorithms import NEEDS_BASELINE
 from spacerl.cli_args import check_output, positive_int
-from spacerl.config import ALGORITHMS, NEEDS_BASELINE
 
 
 def add_parser(sub) -> None:

@@ -13,9 +13,11 @@ import dataclasses
 import shlex
 from pathlib import Path
 
+from spacerl.algorithms import ALGORITHM_NAMES as ALGORITHMS
+from spacerl.algorithms import NEEDS_BASELINE, get_algorithm, resolve_config
 from spacerl.cli.common import command_as_typed
 from spacerl.cli_args import check_output, env_arg, non_negative, number, positive_int, seed, setting
-from spacerl.config import ALGORITHMS, NEEDS_BASELINE, TrainConfig
+from spacerl.config import TrainConfig
 from spacerl.errors import SpaceRLError
 from spacerl.tasks import TASKS
 
@@ -136,7 +138,7 @@ def list_settings(task: str | None, algo: str | None) -> str:
 
     name = task_name(task or "PointCircle")
     algo = algo or "space"
-    resolved = TrainConfig(task=name, algo=algo, baseline=["builtin:cost"]).resolved()
+    resolved = resolve_config(TrainConfig(task=name, algo=algo, baseline=["builtin:cost"]))
     flags = {opt.field: opt.flag for opt in FIELD_OPTIONS}
     preset = f"Table 1, {name}" if registered_preset(name) else "generic preset"
     rows = []
@@ -212,7 +214,7 @@ def run(args) -> int:
                                 updates=args.updates, settings={**settings, **_option_settings(args)},
                                 env_kwargs=dict(args.env_arg or []))
     task, algo = arguments["env"], arguments["algo"]
-    if algo in NEEDS_BASELINE and not arguments["baseline"]:
+    if get_algorithm(algo).lacks_baseline(arguments["baseline"]):
         from spacerl.tasks import env_id
 
         env_id(task)  # an unknown task is the first thing to say

@@ -146,12 +146,13 @@ class RunSpec:
         name the same run) except the number of updates, which a later call may extend, and
         the compute settings (threads, checkpoint interval).
         """
+        from spacerl.algorithms import resolve_config
         from spacerl.config import TrainConfig
 
         common = dict(task=self.task, algo=self.algo, baseline=[self.baseline] if self.baseline else [],
                       seed=self.seed)
-        defining = TrainConfig(**common, **self.settings).resolved().to_dict()
-        defaults = TrainConfig(**common).resolved().to_dict()
+        defining = resolve_config(TrainConfig(**common, **self.settings)).to_dict()
+        defaults = resolve_config(TrainConfig(**common)).to_dict()
         for compute_only in ("updates", "torch_threads", "checkpoint_every", "device", "chunk_size",
                              "env_workers"):
             defining.pop(compute_only)
