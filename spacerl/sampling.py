@@ -119,8 +119,9 @@ def run_rollout(env: VecEnv, act: Callable[[np.ndarray], np.ndarray], seeds: Seq
     """Reset ``env`` with ``seeds`` and step it ``n_steps`` times with the actions ``act(obs)``.
 
     The one sampling loop of the library: the sampler runs it with a batched policy call, and
-    :class:`~spacerl.envs.subproc.SubprocVecEnv` runs it inside each worker (one policy call per
-    copy) so that a batch costs one message per worker instead of one per step.
+    inside each worker of a :class:`~spacerl.envs.subproc.SubprocVecEnv` (one policy call per
+    copy, :func:`rollout_in_workers`) so that a batch costs one message per worker instead of one
+    per step.
     """
     start = time.perf_counter()
     T, N = int(n_steps), env.num_envs
@@ -163,12 +164,60 @@ def copy_noise_seeds(generator: torch.Generator, n: int) -> list[int]:
     return [int(s) for s in torch.randint(0, 2**62, (n,), generator=generator, dtype=torch.int64)]
 
 
+def _rollout_in_worker(vec: VecEnv, heartbeat: Callable[[], None], policy_bytes: bytes, seeds, n_steps: int,
+                       noise_seeds) -> tuple:
+    """In a worker process: sample ``n_steps`` of its copies ``vec`` with the pickled policy (one
+    call and one noise generator per copy), telling the parent now and then that it is alive."""
+    import pickle
+
+    torch.set_num_threads(1)
+    policy = pickle.loads(policy_bytes)
+    act = per_copy_actions(policy, [torch.Generator().manual_seed(int(s)) for s in noise_seeds])
+
+    def act_and_beat(obs):
+        heartbeat()
+        return act(obs)
+
+    b = run_rollout(vec, act_and_beat, seeds, n_steps)
+    return b.obs, b.actions, b.rewards, b.costs, b.terminated, b.truncated, b.final_obs, b.final_index
+
+
+def rollout_in_workers(env, policy, seeds: Sequence[int], n_steps: int, noise_seeds: Sequence[int]) -> Batch | None:
+    """A whole batch sampled inside the worker processes of ``env`` (a
+    :class:`~spacerl.envs.subproc.SubprocVecEnv`, :meth:`~spacerl.envs.subproc.SubprocVecEnv.call_in_workers`):
+    copy ``i`` is reset with ``seeds[i]`` and acts with ``policy`` and its own noise generator
+    seeded with ``noise_seeds[i]``, so its rows do not depend on the number of workers. Returns
+    ``None`` when ``policy`` cannot be pickled. A worker that dies is restarted and its copies'
+    rollout done again from the start. Afterwards the copies must be reset before ``step``.
+    """
+    import pickle
+
+    if len(seeds) != env.num_envs or len(noise_seeds) != env.num_envs:
+        raise ValueError(f"rollout() needs {env.num_envs} seeds and noise seeds")
+    if isinstance(policy, torch.nn.Module) and any(p.device.type != "cpu" for p in policy.parameters()):
+        import copy
+
+        policy = copy.deepcopy(policy).to("cpu")
+    try:
+        blob = pickle.dumps(policy)  # once, for every worker
+    except Exception:  # e.g. a heuristic baseline holding a lambda: sampled step by step instead
+        return None
+    blocks = env.blocks
+    args = [(blob, [int(seeds[i]) for i in b], int(n_steps), [int(noise_seeds[i]) for i in b]) for b in blocks]
+    parts = env.call_in_workers(_rollout_in_worker, args)
+    fields = [np.concatenate([p[k] for p in parts], axis=1) for k in range(6)]
+    finals = np.concatenate([p[6] for p in parts])
+    index = np.concatenate([np.column_stack([p[7][:, 0], b[p[7][:, 1]]]) for p, b in zip(parts, blocks)])
+    order = np.lexsort((index[:, 1], index[:, 0]))  # by step, then copy: as the serial loop orders them
+    return Batch(*fields, final_obs=finals[order], final_index=index[order])
+
+
 class Sampler:
     """Collects batches of ``num_envs × n_steps`` samples from a :class:`VecEnv`.
 
     Without ``in_workers`` the policy is called once per step for all copies, here. With it an
-    environment that has a ``rollout`` method (worker processes:
-    :class:`~spacerl.envs.subproc.SubprocVecEnv`) samples the whole batch itself, each copy with
+    environment whose copies live in worker processes (one that has ``call_in_workers``:
+    :class:`~spacerl.envs.subproc.SubprocVecEnv`) samples the whole batch there, each copy with
     its own policy call and noise generator (seeded from ``generator``): one message per worker
     and batch instead of one per step, which is what slow environments with one copy per process
     (SUMO) need; the rows are not those of sampling here, and again do not depend on the number
@@ -182,10 +231,9 @@ class Sampler:
 
     def collect(self, policy: Policy | Baseline, seeds: list[int], generator: torch.Generator) -> Batch:
         env = self.env
-        rollout = getattr(env, "rollout", None) if self.in_workers else None
-        if rollout is not None:
+        if self.in_workers and hasattr(env, "call_in_workers"):
             start = time.perf_counter()
-            batch = rollout(policy, seeds, self.n_steps, copy_noise_seeds(generator, env.num_envs))
+            batch = rollout_in_workers(env, policy, seeds, self.n_steps, copy_noise_seeds(generator, env.num_envs))
             if batch is not None:  # None: the policy cannot be sent to the workers (not picklable)
                 batch.seconds = time.perf_counter() - start
                 return batch

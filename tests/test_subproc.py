@@ -15,6 +15,7 @@ import spacerl
 from spacerl.envs.subproc import SubprocVecEnv
 from spacerl.envs.vector import SerialVecEnv
 from spacerl.errors import SpaceRLError
+from spacerl.sampling import rollout_in_workers
 
 
 class Walk(gym.Env):
@@ -210,7 +211,7 @@ def test_a_rollout_in_the_workers_is_the_serial_loop_with_per_copy_noise_whateve
     assert reference[6].shape[0] > 7  # episodes of 3–8 steps ended inside the batch
     for workers in (1, 3):
         vec = SubprocVecEnv(Walk, 7, workers=workers)
-        assert_same(reference, rollout_fields(vec.rollout(policy, seeds, 20, noise)))
+        assert_same(reference, rollout_fields(rollout_in_workers(vec, policy, seeds, 20, noise)))
         with pytest.raises(RuntimeError, match="reset"):  # the copies are the rollout's now
             vec.step(np.zeros((7, 2)))
         vec.close()
@@ -221,12 +222,12 @@ def test_a_worker_killed_during_a_rollout_is_restarted_and_the_batch_is_the_same
     make = functools.partial(Suicidal, str(flag))
     policy, seeds, noise = small_policy(), list(range(6)), list(range(10, 16))
     clean = SubprocVecEnv(make, 6, workers=3)
-    expected = rollout_fields(clean.rollout(policy, seeds, 25, noise))
+    expected = rollout_fields(rollout_in_workers(clean, policy, seeds, 25, noise))
     clean.close()
     flag.write_text("")
     capfd.readouterr()
     vec = SubprocVecEnv(make, 6, workers=3)
-    got = rollout_fields(vec.rollout(policy, seeds, 25, noise))
+    got = rollout_fields(rollout_in_workers(vec, policy, seeds, 25, noise))
     assert not flag.exists() and vec.restarts == 1
     assert_same(expected, got)
     assert capfd.readouterr().err.count("warning: environment worker") == 1
@@ -243,7 +244,7 @@ def test_a_policy_that_cannot_be_pickled_is_sampled_step_by_step():
 
     policy = Local(2, 2, (8,))
     vec = SubprocVecEnv(Walk, 2, workers=2)
-    assert vec.rollout(policy, [0, 1], 5, [0, 1]) is None
+    assert rollout_in_workers(vec, policy, [0, 1], 5, [0, 1]) is None
     batch = Sampler(vec, 5).collect(policy, [0, 1], torch.Generator().manual_seed(0))
     assert batch.obs.shape == (5, 2, 2)
     vec.close()

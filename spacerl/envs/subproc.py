@@ -18,6 +18,11 @@ environments that are deterministic given their seed and actions (Gymnasium's co
 
 Any other exception inside a worker (a bug, an environment that reports no cost) is raised in
 the parent with the worker's traceback, not retried.
+
+:meth:`SubprocVecEnv.call_in_workers` runs a function of the caller's in every worker, on the
+worker's copies (SB3's ``env_method`` generalised): the sampler samples a whole batch there
+(:func:`spacerl.sampling.rollout_in_workers`). This module knows environments only; what is
+sent to a worker and how it acts is the caller's.
 """
 
 from __future__ import annotations
@@ -25,6 +30,7 @@ from __future__ import annotations
 import multiprocessing as mp
 import os
 import sys
+import time
 import traceback
 from typing import Any, Callable, Sequence
 
@@ -62,8 +68,9 @@ def _worker(conn, env_fn: Callable[[], gym.Env], n: int, restart_on: tuple[str, 
                     out = vec.reset(arg)
                 elif cmd == "replay":
                     out = vec.replay(*arg)
-                elif cmd == "rollout":
-                    out = _rollout(conn, vec, *arg)
+                elif cmd == "call":
+                    fn, fn_args = arg
+                    out = fn(vec, _heartbeat(conn), *fn_args)
                 elif cmd == "spaces":
                     out = (vec.observation_space, vec.action_space, vec.horizon)
                 elif cmd == "pid":
@@ -88,30 +95,18 @@ def _worker(conn, env_fn: Callable[[], gym.Env], n: int, restart_on: tuple[str, 
             pass
 
 
-def _rollout(conn, vec: SerialVecEnv, policy_bytes: bytes, seeds, n_steps: int, noise_seeds) -> tuple:
-    """Sample ``n_steps`` of this worker's copies with the pickled policy (one call and one
-    noise generator per copy); a heartbeat goes to the parent every few seconds."""
-    import pickle
-    import time
-
-    import torch
-
-    from spacerl.sampling import per_copy_actions, run_rollout
-
-    torch.set_num_threads(1)
-    policy = pickle.loads(policy_bytes)
-    act = per_copy_actions(policy, [torch.Generator().manual_seed(int(s)) for s in noise_seeds])
+def _heartbeat(conn) -> Callable[[], None]:
+    """A function for a long call in a worker to call often: it tells the parent every
+    :data:`HEARTBEAT` seconds that the worker is alive (so a call may outlast ``timeout``)."""
     last = [time.monotonic()]
 
-    def act_and_beat(obs):
+    def beat() -> None:
         now = time.monotonic()
         if now - last[0] > HEARTBEAT:
             conn.send(("alive", None))
             last[0] = now
-        return act(obs)
 
-    b = run_rollout(vec, act_and_beat, seeds, n_steps)
-    return b.obs, b.actions, b.rewards, b.costs, b.terminated, b.truncated, b.final_obs, b.final_index
+    return beat
 
 
 def _warn(line: str) -> None:
@@ -293,38 +288,23 @@ class SubprocVecEnv(VecEnv):
                 self._history[i].append(np.array(actions[i]))
         return VecStep(obs, reward, cost, terminated, truncated, final_obs)
 
-    def rollout(self, policy, seeds: Sequence[int], n_steps: int, noise_seeds: Sequence[int]):
-        """A whole batch sampled inside the workers (see :func:`spacerl.sampling.run_rollout`):
-        copy ``i`` is reset with ``seeds[i]`` and acts with ``policy`` and its own noise generator
-        seeded with ``noise_seeds[i]``, so its rows do not depend on the number of workers. Returns
-        a :class:`~spacerl.sampling.Batch`, or ``None`` when ``policy`` cannot be pickled. A worker
-        that dies is restarted and its copies' rollout done again from the start. Afterwards
-        the copies must be reset before :meth:`step`.
+    @property
+    def blocks(self) -> list[np.ndarray]:
+        """The copies of each worker, in worker order (contiguous blocks)."""
+        return list(self._blocks)
+
+    def call_in_workers(self, fn: Callable[..., Any], args: Sequence[tuple]) -> list[Any]:
+        """``fn(vec, heartbeat, *args[w])`` in each worker ``w``, on the
+        :class:`~spacerl.envs.vector.SerialVecEnv` of its copies (:attr:`blocks`); returns the
+        results in worker order. ``fn`` must pickle (a module-level function) and should call
+        ``heartbeat()`` often when it runs long. A worker that dies is restarted and asked again
+        (so ``fn`` must give the same result when run again from the start). Afterwards the
+        copies must be reset before :meth:`step`.
         """
-        import pickle
-
-        import torch
-
-        from spacerl.sampling import Batch
-
-        if len(seeds) != self.num_envs or len(noise_seeds) != self.num_envs:
-            raise ValueError(f"rollout() needs {self.num_envs} seeds and noise seeds")
-        if isinstance(policy, torch.nn.Module) and any(p.device.type != "cpu" for p in policy.parameters()):
-            import copy
-
-            policy = copy.deepcopy(policy).to("cpu")
-        try:
-            blob = pickle.dumps(policy)  # once, for every worker
-        except Exception:  # e.g. a heuristic baseline holding a lambda: sampled step by step instead
-            return None
-        self._seeds = None  # the copies' episodes are the rollout's; step() needs a reset first
-        args = [(blob, [int(seeds[i]) for i in b], int(n_steps), [int(noise_seeds[i]) for i in b]) for b in self._blocks]
-        parts = self._gather(range(self.num_workers), "rollout", args)
-        fields = [np.concatenate([p[k] for p in parts], axis=1) for k in range(6)]
-        finals = np.concatenate([p[6] for p in parts])
-        index = np.concatenate([np.column_stack([p[7][:, 0], b[p[7][:, 1]]]) for p, b in zip(parts, self._blocks)])
-        order = np.lexsort((index[:, 1], index[:, 0]))  # by step, then copy: as the serial loop orders them
-        return Batch(*fields, final_obs=finals[order], final_index=index[order])
+        if len(args) != self.num_workers:
+            raise ValueError(f"call_in_workers() needs the arguments of each of the {self.num_workers} workers")
+        self._seeds = None  # the copies' episodes are the call's; step() needs a reset first
+        return self._gather(range(self.num_workers), "call", [(fn, tuple(a)) for a in args])
 
     def close(self) -> None:
         for w in self._workers:
