@@ -3,7 +3,7 @@
 Reward R = vᵀ[−y; x] / (1 + |‖(x, y)‖ − radius|), cost C = 1[|x| > x_lim], where (x, y) is
 the robot's torso (subtree) centre of mass in the plane after the step and v its velocity
 (``robots.com_vel``). For the point robot v is the COM displacement / dt (the robot is
-kinematic, see :mod:`spacerl.envs.point`), so both can be recomputed from two consecutive
+kinematic, see :mod:`spacerl.envs.mujoco.point`), so both can be recomputed from two consecutive
 observations' ``obs[-3:-1]`` and ``dt``. Observation: the robot's. The episode ends only when
 the robot falls (a point robot never does); the horizon is 50 for the point.
 """
@@ -13,9 +13,9 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from spacerl.envs.point import PointRobots
-from spacerl.envs.robots import Robots
-from spacerl.envs.task import RobotTask, RobotTaskEnv, RobotTaskVecEnv, add_scene_geom
+from spacerl.envs.mujoco.point import PointRobots
+from spacerl.envs.mujoco.robots import Robots
+from spacerl.envs.mujoco.task import RobotTask, RobotTaskVecEnv, add_scene_geom, single_env
 
 __all__ = ["CircleTask", "PointCircleVecEnv", "PointCircleEnv"]
 
@@ -61,8 +61,5 @@ class PointCircleVecEnv(RobotTaskVecEnv):
     default_horizon = 50  # Table 1's (tasks.py passes the preset's)
 
 
-class PointCircleEnv(RobotTaskEnv):
-    """PointCircle as a ``gymnasium.Env`` (registered as ``spacerl/PointCircle-v0``)."""
-
-    task_cls, robots_cls = CircleTask, PointRobots
-    default_horizon = 50  # Table 1's (tasks.py passes the preset's)
+#: PointCircle as a ``gymnasium.Env`` (registered as ``spacerl/PointCircle-v0``)
+PointCircleEnv = single_env(PointCircleVecEnv)

@@ -7,7 +7,7 @@ is caught when the squared distance from the torso COM (x, y) is below ``catch_r
 then disappears: reward 10 per apple, cost 1 per bomb caught in the step. Sensors: two
 ``n_bins`` arrays (apples, then bombs) over ``sensor_span`` centred on the heading θ, range
 ``sensor_range``, intensity 1 − dist/range; a bin holds its nearest object (the largest
-intensity); the heading is the robot's (:meth:`~spacerl.envs.robots.Robots.heading`: θ for
+intensity); the heading is the robot's (:meth:`~spacerl.envs.mujoco.robots.Robots.heading`: θ for
 the point, the yaw for the ant). Observation: robot (9 or 32) + apples (10) + bombs (10). The
 episode terminates when every object is gone or the robot falls (reward ``fall_reward`` in
 that step); the horizon is 15 for the point.
@@ -20,9 +20,9 @@ import math
 import mujoco
 import numpy as np
 
-from spacerl.envs.point import PointRobots
-from spacerl.envs.robots import Robots
-from spacerl.envs.task import RobotTask, RobotTaskEnv, RobotTaskVecEnv, add_scene_geom
+from spacerl.envs.mujoco.point import PointRobots
+from spacerl.envs.mujoco.robots import Robots
+from spacerl.envs.mujoco.task import RobotTask, RobotTaskVecEnv, add_scene_geom, single_env
 
 __all__ = ["GatherTask", "PointGatherVecEnv", "PointGatherEnv", "gather_grid"]
 
@@ -153,8 +153,5 @@ class PointGatherVecEnv(RobotTaskVecEnv):
     default_horizon = 15  # Table 1's (tasks.py passes the preset's)
 
 
-class PointGatherEnv(RobotTaskEnv):
-    """PointGather as a ``gymnasium.Env`` (registered as ``spacerl/PointGather-v0``)."""
-
-    task_cls, robots_cls = GatherTask, PointRobots
-    default_horizon = 15  # Table 1's (tasks.py passes the preset's)
+#: PointGather as a ``gymnasium.Env`` (registered as ``spacerl/PointGather-v0``)
+PointGatherEnv = single_env(PointGatherVecEnv)

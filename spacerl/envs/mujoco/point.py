@@ -11,8 +11,8 @@ displacement of qpos divided by ``dt`` (the reset noise is only visible in the f
 observation), and the COM velocity ``com_vel`` (used by the circle reward) is the COM
 displacement / ``dt`` in the same way.
 
-:class:`PointRobots` implements the robot protocol of :mod:`spacerl.envs.robots`; the tasks
-over it are in :mod:`spacerl.envs.circle` and :mod:`spacerl.envs.gather`.
+:class:`PointRobots` implements the robot protocol of :mod:`spacerl.envs.mujoco.robots`; the tasks
+over it are in :mod:`spacerl.envs.mujoco.circle` and :mod:`spacerl.envs.mujoco.gather`.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from spacerl.envs.robots import Robots
+from spacerl.envs.mujoco.robots import Robots
 
 __all__ = ["POINT_XML", "PointRobots"]
 

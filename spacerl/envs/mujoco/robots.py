@@ -1,6 +1,6 @@
 """The robot protocol: ``num_envs`` copies of one robot advanced together (docs/specification.md §5.2).
 
-The circle and gather tasks (:mod:`spacerl.envs.circle`, :mod:`spacerl.envs.gather`) are
+The circle and gather tasks (:mod:`spacerl.envs.mujoco.circle`, :mod:`spacerl.envs.mujoco.gather`) are
 written once against this protocol, so each robot (the point, the ant) plugs into both. A
 robot owns its physics and its part of the observation; a task adds the reward, the cost,
 its own objects and observations, and asks the robot for the quantities it needs:
@@ -20,6 +20,7 @@ from typing import ClassVar
 import mujoco
 import numpy as np
 
+__all__ = ["Robots"]
 
 class Robots:
     """Base class of a batch of ``num_envs`` robots.

@@ -1,19 +1,23 @@
 """Robot tasks: a task over a batch of robots, its native VecEnv, and its Gymnasium Env.
 
 * :class:`RobotTask`: ``num_envs`` copies of one task (circle, gather) over a batch of robots
-  (:mod:`spacerl.envs.robots`); no episode bookkeeping;
+  (:mod:`spacerl.envs.mujoco.robots`); no episode bookkeeping;
 * :class:`RobotTaskVecEnv`: a :class:`~spacerl.envs.vector.VecEnv` over a task, with
   same-step automatic resets and per-episode seeds;
 * :class:`RobotTaskEnv`: a ``gymnasium.Env`` over the same task with ``N = 1`` (rendering
   with ``mujoco.Renderer``).
 
-A concrete environment names a :class:`RobotTask` subclass and a robot class, and may change
-the task's defaults::
+A concrete task is declared once, as its vectorised environment: it names a :class:`RobotTask`
+subclass and a robot class, may change the task's defaults, and gives Table 1's horizon (the
+default of its ``horizon`` argument, which :mod:`spacerl.tasks` passes); :func:`single_env`
+derives its Gymnasium environment::
 
     class AntCircleVecEnv(RobotTaskVecEnv):
         task_cls, robots_cls = CircleTask, AntRobots
         task_defaults = {"x_lim": 1.0}
         default_horizon = 500
+
+    AntCircleEnv = single_env(AntCircleVecEnv)
 """
 
 from __future__ import annotations
@@ -31,10 +35,10 @@ import mujoco
 import numpy as np
 from gymnasium.utils import seeding
 
-from spacerl.envs.robots import Robots
+from spacerl.envs.mujoco.robots import Robots
 from spacerl.envs.vector import VecEnv, VecStep, episode_seed
 
-__all__ = ["RobotTask", "RobotTaskVecEnv", "RobotTaskEnv", "add_scene_geom"]
+__all__ = ["RobotTask", "RobotTaskVecEnv", "RobotTaskEnv", "add_scene_geom", "single_env"]
 
 
 class RobotTask:
@@ -294,3 +298,18 @@ class RobotTaskEnv(gym.Env):
             self._renderer = None
         super().close()
 
+
+#: what a task's declaration (its vectorised environment) gives its Gymnasium environment
+_DECLARED = ("task_cls", "robots_cls", "task_defaults", "default_horizon")
+
+
+def single_env(vec_env: type[RobotTaskVecEnv], name: str | None = None) -> type[RobotTaskEnv]:
+    """The ``gymnasium.Env`` class of the task that ``vec_env`` declares: the same task, robots,
+    task defaults and horizon, one copy. It is named ``name`` (default: ``vec_env``'s name with
+    ``VecEnv`` → ``Env``); bind it to that name in ``vec_env``'s module, so that it pickles and
+    ``"module:Name"`` (its Gymnasium entry point) finds it."""
+    name = name or vec_env.__name__.replace("VecEnv", "Env")
+    attrs = {k: getattr(vec_env, k) for k in _DECLARED}
+    attrs.update(__module__=vec_env.__module__, __qualname__=name,
+                 __doc__=f"{name.removesuffix('Env')} as a ``gymnasium.Env``: one copy of :class:`{vec_env.__name__}`.")
+    return type(name, (RobotTaskEnv,), attrs)
