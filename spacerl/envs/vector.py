@@ -9,7 +9,7 @@ truncation. Costs are first-class: every step returns one per environment.
 that reset, automatic resets included) is started with :func:`episode_seed` ``(seeds[i], j)``,
 so any episode of a batch can be replayed alone (episode 0 uses ``seeds[i]`` itself).
 
-Two kinds of implementation exist: native batched tasks (:mod:`spacerl.envs.task`, whose
+Two kinds of implementation exist: native batched tasks (:mod:`spacerl.envs.mujoco.task`, whose
 physics for all copies is computed in one call) and :class:`SerialVecEnv`, which drives any
 Gymnasium environment that reports its cost in ``info["cost"]`` or returns the
 safety-gymnasium 6-tuple ``(obs, reward, cost, terminated, truncated, info)``.
