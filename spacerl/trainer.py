@@ -78,7 +78,9 @@ def progress_columns(algorithm: Algorithm) -> list[str]:
     extra = [c for c in algorithm.columns if c not in COLUMNS]
     return COLUMNS[:-len(TIMING_COLUMNS)] + extra + list(TIMING_COLUMNS)
 
-__all__ = ["Trainer", "Evaluation", "EpisodeStats", "COLUMNS", "TIMING_COLUMNS", "CHECKPOINT", "POLICY_FILE"]
+
+__all__ = ["Trainer", "Evaluation", "EpisodeStats", "COLUMNS", "TIMING_COLUMNS", "CHECKPOINT", "POLICY_FILE",
+           "progress_columns"]
 
 
 #: Environment variables that set torch's (OpenMP's, MKL's) thread count; when one is set, the
