@@ -479,7 +479,7 @@ def step_check(args) -> int:
     g = flat_grad(base, params)
     F = make_fisher_vector_product(lambda: policy.distribution(obs), params, SHARED["cg_damping"])
 
-    def evaluate(step):
+    def surrogate_change(step):
         with torch.no_grad():
             vector_to_parameters(theta0 + step, params)
             new = policy.distribution(obs)
@@ -489,14 +489,15 @@ def step_check(args) -> int:
 
     step, info = trpo_step(g, F, SHARED["target_kl"], cg_iters=SHARED["cg_iters"], cg_tol=1e-12, return_info=True)
     zero = torch.zeros_like(g)
-    lin = Linearisation(g=g, a=zero, b=0.0, c=zero, d=0.0, F=F, delta=SHARED["target_kl"], update=0, evaluate=evaluate)
+    lin = Linearisation(g=g, a=zero, b=0.0, c=zero, d=0.0, F=F, delta=SHARED["target_kl"], update=0,
+                        surrogate_change=surrogate_change)
     cfg = types.SimpleNamespace(backtrack_ratio=SHARED["backtrack_ratio"], max_backtracks=SHARED["max_backtracks"])
     accepted, backtracks = line_search(step, info, lin, Trpo(), cfg, {})
     cos = float(torch.nn.functional.cosine_similarity(accepted, sb3_step, dim=0))
     out = dict(task=args.task, seed=args.seed, update=args.updates, cosine=cos,
                norm_ratio_spacerl_over_sb3=float(accepted.norm() / sb3_step.norm()),
-               kl_spacerl=evaluate(accepted).kl, kl_sb3=evaluate(sb3_step).kl,
-               gain_spacerl=evaluate(accepted).reward, gain_sb3=evaluate(sb3_step).reward,
+               kl_spacerl=surrogate_change(accepted).kl, kl_sb3=surrogate_change(sb3_step).kl,
+               gain_spacerl=surrogate_change(accepted).reward, gain_sb3=surrogate_change(sb3_step).reward,
                backtracks_spacerl=backtracks, params=int(g.numel()))
     print(json.dumps(out, indent=1))
     if args.json:

@@ -50,7 +50,8 @@ class Linearisation:
     """One update's linearised problem (docs/specification.md §2) at θ^k, plus a way to test a candidate step.
 
     ``g``, ``a``, ``c``: gradients of the reward, divergence and cost surrogates (per-episode
-    units); ``b = J_D(π^k) − h_D^k``; ``d = J_C(π^k) − h_C``; ``F``: v ↦ F·v (damped Fisher).
+    units); ``b = J_D(π^k) − h_D^k``; ``d = J_C(π^k) − h_C``; ``F``: v ↦ F·v (damped Fisher);
+    ``surrogate_change``: step ↦ the surrogates' changes and the mean KL of θ^k + step (the line search's test).
     """
 
     g: torch.Tensor
@@ -61,7 +62,7 @@ class Linearisation:
     F: Callable[[torch.Tensor], torch.Tensor]
     delta: float
     update: int
-    evaluate: Callable[[torch.Tensor], SurrogateChange]
+    surrogate_change: Callable[[torch.Tensor], SurrogateChange]
 
     def replace(self, **changes) -> "Linearisation":
         return dataclasses.replace(self, **changes)
@@ -288,7 +289,7 @@ def line_search(step: torch.Tensor, info: StepInfo, lin: Linearisation, algorith
     recovering = info.case == "infeasible" or (algorithm.cost_checked and lin.d > 0)
     for i in range(cfg.max_backtracks):
         candidate = step * cfg.backtrack_ratio ** i
-        ch = lin.evaluate(candidate)
+        ch = lin.surrogate_change(candidate)
         ok = ch.kl <= lin.delta
         ok &= recovering or algorithm.objective_gain(ch, cfg, state) >= 0.0
         if algorithm.cost_checked:

@@ -455,7 +455,7 @@ class Trainer:
                  for rows in fisher_chunks], params, cfg.cg_damping)
         theta_k = parameters_to_vector(params).detach().clone()
 
-        def evaluate(step: torch.Tensor) -> SurrogateChange:
+        def surrogate_change(step: torch.Tensor) -> SurrogateChange:
             """Surrogate changes and mean KL(π^k ‖ π) of θ^k + step, over the whole batch."""
             with torch.no_grad():
                 vector_to_parameters(theta_k + step, params)
@@ -470,7 +470,7 @@ class Trainer:
             return SurrogateChange(float(ch[0]), float(ch[1]), float(ch[2]), kl / n)
 
         return Linearisation(g=g, a=a, b=ev.stats.divergence - st.h_d, c=c, d=ev.stats.cost - cfg.h_c, F=F,
-                             delta=cfg.delta, update=k, evaluate=evaluate)
+                             delta=cfg.delta, update=k, surrogate_change=surrogate_change)
 
     # --- step 4 ------------------------------------------------------------------------------
     def take_step(self, lin: Linearisation) -> tuple[torch.Tensor, StepInfo, int]:

@@ -228,7 +228,7 @@ def test_h_d_of_a_run_follows_a_rule_beyond_the_paper(tmp_path, rule):
 def _lin(evaluate, d=-0.5, delta=0.01, g=None):
     g = torch.ones(2) if g is None else g
     return Linearisation(g=g, a=torch.zeros(2), b=-1.0, c=torch.ones(2), d=d, F=lambda v: v, delta=delta,
-                         update=0, evaluate=evaluate)
+                         update=0, surrogate_change=evaluate)
 
 
 def _cfg(algo="cpo", **kw):
@@ -307,7 +307,7 @@ def test_lambda_schedule_and_the_penalised_gradient(name):
         lam = 0.7 if name.startswith("f-") else 2.0 * 0.5 ** k
         assert lagrangian_lambda(cfg, k, name.startswith("f-")) == pytest.approx(lam)
         lin = Linearisation(g=torch.tensor([1.0, 0.5]), a=torch.tensor([0.2, -1.0]), b=0.0,
-                            c=torch.tensor([0.1, 1.0]), d=-0.1, F=F, delta=0.01, update=k, evaluate=None)
+                            c=torch.tensor([0.1, 1.0]), d=-0.1, F=F, delta=0.01, update=k, surrogate_change=None)
         state = RunState()
         step, _ = algo.step(lin, cfg, state)
         assert state.lam == pytest.approx(lam)
@@ -325,7 +325,7 @@ def test_space_uses_the_configured_order():
     F = torch.tensor([[1.0, 0.2], [0.2, 0.5]], dtype=torch.float64)
     lin = Linearisation(g=torch.tensor([1.0, 0.0], dtype=torch.float64), a=torch.tensor([0.6, 1.0], dtype=torch.float64),
                         b=0.3, c=torch.tensor([1.0, -0.4], dtype=torch.float64), d=0.2, F=F, delta=0.05, update=0,
-                        evaluate=None)
+                        surrogate_change=None)
     steps = {}
     for order in ("paper", "sequential", "alternating"):
         cfg = _cfg("space", space_order=order)
@@ -341,7 +341,7 @@ def test_pcpo_step_is_along_the_natural_gradient():
     F = torch.tensor([[4.0, 0.0], [0.0, 1.0]], dtype=torch.float64)
     lin = Linearisation(g=torch.tensor([1.0, 1.0], dtype=torch.float64), a=torch.zeros(2, dtype=torch.float64), b=0.0,
                         c=torch.tensor([0.0, 1.0], dtype=torch.float64), d=-10.0, F=F, delta=0.02, update=0,
-                        evaluate=None)
+                        surrogate_change=None)
     step, _ = Pcpo().step(lin, _cfg("pcpo"), RunState())
     expected, _ = pcpo_step(lin.g, F, 0.02, lin.c, lin.d, projection="kl", return_info=True)
     torch.testing.assert_close(step, expected)
@@ -372,7 +372,7 @@ def test_chunked_passes_equal_one_pass(tmp_path):
                                base_action=(0.5, 0.1))
         batch, ev, lin = linearise(trainer)
         v = torch.linspace(-1, 1, len(lin.g))
-        change = lin.evaluate(0.01 * lin.g / lin.g.norm())
+        change = lin.surrogate_change(0.01 * lin.g / lin.g.norm())
         step, _, _ = trainer.take_step(lin)
         results.append((lin.g, lin.a, lin.c, lin.b, lin.d, lin.F(v), change, step))
         trainer.close()
