@@ -183,7 +183,7 @@ class Space(Algorithm):
         if cfg.dynamic_hd:
             state.h_d = next_h_d(state.h_d, stats.cost, state.j_c_prev, stats.return_discounted,
                                  state.j_r_prev, cfg.h_c, cfg.hd_scale, rule=cfg.hd_rule,
-                                 j_d=stats.divergence, h_d0=cfg.hd0, growth=cfg.hd_growth)
+                                 j_d=stats.divergence, hd0=cfg.hd0, growth=cfg.hd_growth)
 
 
 def lagrangian_lambda(cfg: TrainConfig, k: int, fixed: bool) -> float:

@@ -33,7 +33,7 @@ class TaskPreset:
     batch_size: int
     horizon: int
     h_c: float
-    h_d0: float
+    hd0: float
     updates: int
     policy_hidden: tuple[int, ...]
     critic: str
@@ -164,7 +164,7 @@ class TrainConfig:
         (the algorithm's), validated. :func:`spacerl.algorithms.resolve_config` passes both."""
         p = preset
         values = dict(
-            updates=p.updates, batch_size=p.batch_size, projection=p.projection, hd0=p.h_d0, h_c=p.h_c,
+            updates=p.updates, batch_size=p.batch_size, projection=p.projection, hd0=p.hd0, h_c=p.h_c,
             gamma=p.gamma, gamma_c=p.gamma_c, gamma_d=p.gamma_d, lam_r=p.lam_r, lam_c=p.lam_c, lam_d=p.lam_d,
             delta=p.delta, policy_hidden=list(p.policy_hidden) or [64, 32], critic=p.critic,
             init_log_std=p.init_log_std,

@@ -465,7 +465,7 @@ def cpo_step(g, F, delta, c, d, *, eps=DEFAULT_EPS, cg_iters=None, cg_tol=None, 
 HD_RULES = ("paper", "cost_ratio", "jd_growth", "geometric")
 
 
-def next_h_d(h_d, j_c, j_c_prev, j_r, j_r_prev, h_c, scale=10.0, rule="paper", j_d=None, h_d0=None, growth=0.1):
+def next_h_d(h_d, j_c, j_c_prev, j_r, j_r_prev, h_c, scale=10.0, rule="paper", j_d=None, hd0=None, growth=0.1):
     """The practical rule of Lemma 4.1 for the divergence threshold h_D^{k+1}.
 
     It acts when the learner got worse: J_C(π^k) > J_C(π^{k−1}) or J_R(π^k) < J_R(π^{k−1});
@@ -496,10 +496,10 @@ def next_h_d(h_d, j_c, j_c_prev, j_r, j_r_prev, h_c, scale=10.0, rule="paper", j
     if rule == "paper":
         return h_d + scale * (j_c - h_c) ** 2
     if rule == "cost_ratio":
-        h_d0 = _check_scalar(h_d0, "h_d0")
+        hd0 = _check_scalar(hd0, "hd0")
         denom = abs(j_c) + abs(h_c)
         ratio = (j_c - h_c) / denom if denom > 0 else 0.0
-        return h_d + scale * h_d0 * ratio ** 2
+        return h_d + scale * hd0 * ratio ** 2
     growth = _check_scalar(growth, "growth")
     if growth < 0:
         raise ValueError(f"growth must be non-negative, got {growth}")

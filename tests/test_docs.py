@@ -117,7 +117,7 @@ ROWS = {
     "batch size": (lambda c: int(_number(c)), ("batch_size",)),
     "rollout length": (lambda c: int(_number(c)), ("horizon",)),
     "constraint threshold h_C": (_number, ("h_c",)),
-    "initial divergence threshold": (_number, ("h_d0",)),
+    "initial divergence threshold": (_number, ("hd0",)),
     "policy updates": (lambda c: int(_number(c)), ("updates",)),
     "policy hidden layers": (_ints, ("policy_hidden",)),
     "critics": (lambda c: "linear" if c.strip() == "linear" else "mlp", ("critic",)),

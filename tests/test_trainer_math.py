@@ -216,7 +216,7 @@ def test_h_d_of_a_run_follows_a_rule_beyond_the_paper(tmp_path, rule):
     grew = 0
     for k in range(1, len(rows) - 1):
         expected = next_h_d(h_d[k], j_c[k], j_c[k - 1], j_r[k], j_r[k - 1], 0.0, 10.0, rule=rule, j_d=j_d[k],
-                            h_d0=1.0, growth=0.25)
+                            hd0=1.0, growth=0.25)
         assert h_d[k + 1] == pytest.approx(expected, rel=1e-12), k
         grew += expected > h_d[k]
     assert grew > 0

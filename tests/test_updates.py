@@ -502,15 +502,15 @@ def test_next_h_d_rules_beyond_the_paper():
     most scale·h_D^0; jd_growth: max(h_D, (1 + growth)·J_D), which does not vanish at J_C = h_C.
     Both act only when the paper's condition holds (J_C rose or J_R fell)."""
     # cost_ratio, exact: J_C 8, h_C 5 -> ρ = 3/13
-    got = next_h_d(5.0, 8.0, 7.0, 1.0, 0.0, 5.0, scale=10.0, rule="cost_ratio", h_d0=5.0)
+    got = next_h_d(5.0, 8.0, 7.0, 1.0, 0.0, 5.0, scale=10.0, rule="cost_ratio", hd0=5.0)
     assert got == pytest.approx(5.0 + 10.0 * 5.0 * (3 / 13) ** 2, rel=1e-14)
     # invariant to the cost's unit: costs and h_C × 1000 give the same h_D (the paper's rule does not)
-    big = next_h_d(5.0, 8000.0, 7000.0, 1.0, 0.0, 5000.0, scale=10.0, rule="cost_ratio", h_d0=5.0)
+    big = next_h_d(5.0, 8000.0, 7000.0, 1.0, 0.0, 5000.0, scale=10.0, rule="cost_ratio", hd0=5.0)
     assert big == pytest.approx(got, rel=1e-12)
     assert next_h_d(5.0, 8000.0, 7000.0, 1.0, 0.0, 5000.0) > 1000 * next_h_d(5.0, 8.0, 7.0, 1.0, 0.0, 5.0)
     # h_C = 0 (the traffic tasks): any J_C > 0 gives the largest increment, scale·h_D^0, never more
-    assert next_h_d(1.0, 3627.0, 1.0, 0.0, 0.0, 0.0, scale=10.0, rule="cost_ratio", h_d0=10.0) == pytest.approx(101.0)
-    assert next_h_d(1.0, 0.0, -1.0, 0.0, 0.0, 0.0, rule="cost_ratio", h_d0=10.0) == 1.0  # 0/0: no increment
+    assert next_h_d(1.0, 3627.0, 1.0, 0.0, 0.0, 0.0, scale=10.0, rule="cost_ratio", hd0=10.0) == pytest.approx(101.0)
+    assert next_h_d(1.0, 0.0, -1.0, 0.0, 0.0, 0.0, rule="cost_ratio", hd0=10.0) == 1.0  # 0/0: no increment
     # jd_growth: widened to 1.1·J_D when it acts, never narrowed, unchanged when the learner improved
     assert next_h_d(5.0, 5.0, 4.0, 1.0, 1.0, 5.0, rule="jd_growth", j_d=20.0) == pytest.approx(22.0)
     assert next_h_d(5.0, 5.0, 4.0, 1.0, 1.0, 5.0, rule="paper") == 5.0  # the paper's vanishes at J_C = h_C
