@@ -3,6 +3,9 @@
 # torch thread). A finished run is skipped; an unfinished one resumes from its last 102,400-step chunk
 # where its checkpoint (runs/peer/, not committed) is still there, and starts afresh where it is not.
 # Long runs (Ant-v5) go as one chunk per call, so that the machine's job slots go to others in between.
+# runs/peer/ is not committed, except the state of a run left unfinished at the end of a session
+# (git add -f: its checkpoint at the last finished chunk, config.json, progress.csv), so that it
+# resumes from a fresh clone: 2026-12-17, Ant-v5 spacerl-sb3_units seed 1 at update 200 of 489.
 set -u
 cd "$(dirname "$0")/../.."
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
@@ -16,6 +19,10 @@ done; done; done
 for seed in 0 1 2; do for lib in sb3 spacerl; do
   for i in $(seq 11); do $R --lib $lib --task Ant-v5 --seed $seed --chunks 1; done
 done; done
+# Ant-v5 at sb3-contrib's units (delta and damping x 8 action dimensions), seeds 0-2
+for seed in 0 1 2; do
+  $R --lib spacerl --task Ant-v5 --seed $seed --variant sb3_units --set delta=0.08 --set cg_damping=0.8
+done
 # diagnosis of the HalfCheetah gap (benchmark-side patches of spacerl; nothing changed in the library)
 cpuslot python benchmarks/peer_learning.py step-check --updates 10 --json results/peer/step_check_halfcheetah_s0_u10.json
 for seed in 0 1 2; do
