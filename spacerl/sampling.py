@@ -151,7 +151,18 @@ def run_rollout(env: VecEnv, act: Callable[[np.ndarray], np.ndarray], seeds: Seq
 
 def per_copy_actions(policy: Policy | Baseline, generators: Sequence[torch.Generator]) -> Callable[[np.ndarray], np.ndarray]:
     """Actions for each copy from its own policy call and noise generator (no batching across
-    copies), so that the rows of a copy do not depend on which copies share a process."""
+    copies), so that the rows of a copy do not depend on which copies share a process.
+
+    An MLP policy is evaluated in numpy, one copy per call (:func:`numpy_actions`' draws, equal
+    to torch's to float32 rounding): torch's per-call overhead (≈ 80 µs) was a third of a
+    worker's time on Gymnasium's Hopper.
+    """
+    draw = _numpy_draw(policy)
+    if draw is not None:
+        def fast(obs: np.ndarray) -> np.ndarray:
+            return np.concatenate([draw(obs[i:i + 1], g) for i, g in enumerate(generators)])
+        return fast
+
     def act(obs: np.ndarray) -> np.ndarray:
         with torch.no_grad():
             return np.concatenate([policy.distribution(as_float_tensor(obs[i:i + 1], torch.device("cpu"))).sample(g).numpy()
@@ -263,20 +274,27 @@ def numpy_actions(policy, generator: torch.Generator) -> Callable[[np.ndarray], 
     :func:`~spacerl.policies.numpy_mlp`, which equals torch's to float32 rounding: at the small
     batches of the ant tasks (20 copies) torch's per-call overhead was most of the policy's time.
     """
-    if isinstance(policy, GaussianMLPPolicy):
+    draw = _numpy_draw(policy)
+    return None if draw is None else (lambda obs: draw(obs, generator))
+
+
+def _numpy_draw(policy) -> Callable[[np.ndarray, torch.Generator], np.ndarray] | None:
+    """``draw(obs, generator)``: :func:`numpy_actions`' draw on one snapshot of the policy's
+    weights, with the generator given per call (``None`` for policies other than MLPs)."""
+    if isinstance(policy, GaussianMLPPolicy) and all(p.device.type == "cpu" for p in policy.parameters()):
         mean_fn = policy.numpy_head()
         std = torch.exp(policy.log_std.detach().to("cpu", torch.float32)).numpy()
 
-        def gaussian(obs: np.ndarray) -> np.ndarray:
+        def gaussian(obs: np.ndarray, generator: torch.Generator) -> np.ndarray:
             mean = mean_fn(obs)
             noise = torch.randn(mean.shape, generator=generator, dtype=torch.float32).numpy()
             return mean + std * noise
 
         return gaussian
-    if isinstance(policy, CategoricalMLPPolicy):
+    if isinstance(policy, CategoricalMLPPolicy) and all(p.device.type == "cpu" for p in policy.parameters()):
         logits_fn = policy.numpy_head()
 
-        def categorical(obs: np.ndarray) -> np.ndarray:
+        def categorical(obs: np.ndarray, generator: torch.Generator) -> np.ndarray:
             return Categorical(torch.from_numpy(logits_fn(obs))).sample(generator).numpy()
 
         return categorical

@@ -48,6 +48,27 @@ def test_numpy_actions_are_the_torch_samples():
     assert (fast(obs) == ref).mean() > 0.99  # float32 rounding may move a draw that sits on a boundary
 
 
+def test_per_copy_actions_in_numpy_are_the_torch_per_copy_samples(monkeypatch):
+    import spacerl.sampling as sampling
+
+    torch.manual_seed(2)
+    gauss = GaussianMLPPolicy(9, 3)
+    with torch.no_grad():
+        gauss.log_std.fill_(-0.4)
+    obs = np.random.default_rng(2).normal(size=(5, 9))
+    fast = sampling.per_copy_actions(gauss, [torch.Generator().manual_seed(s) for s in range(5)])
+    monkeypatch.setattr(sampling, "_numpy_draw", lambda policy: None)
+    ref = sampling.per_copy_actions(gauss, [torch.Generator().manual_seed(s) for s in range(5)])
+    for _ in range(3):  # each copy's generator advances as torch's does
+        a, b = fast(obs), ref(obs)
+        assert a.shape == b.shape == (5, 3)
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-5)
+    # one copy's draws do not depend on the others: copy 2 alone, from the same seed
+    alone = sampling.per_copy_actions(gauss, [torch.Generator().manual_seed(2)])
+    again = sampling.per_copy_actions(gauss, [torch.Generator().manual_seed(s) for s in range(5)])
+    np.testing.assert_array_equal(alone(obs[2:3])[0], again(obs)[2])
+
+
 def test_sampler_batch_with_numpy_policy_equals_torch_policy(monkeypatch):
     import spacerl.sampling as sampling
 
