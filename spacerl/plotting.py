@@ -212,6 +212,9 @@ def plot_learning_curves(run_dirs: Sequence[str | Path] | Mapping, out: str | Pa
         ax.set_ylabel(math_label(ylabel))
         ax.grid(alpha=0.3)
         _integer_ticks(ax)
+    if not axes[2].lines:  # TRPO, PCPO, CPO: no baseline, so no divergence cost to draw
+        axes[2].text(0.5, 0.5, "no divergence cost:\nno method here has a baseline", ha="center", va="center",
+                     transform=axes[2].transAxes, color="0.4")
     if motion[1].lines and all(np.nanmin(ln.get_ydata()) > 0 for ln in motion[1].lines if np.isfinite(ln.get_ydata()).any()):
         motion[1].set_yscale("log")
     handles, labels = axes[0].get_legend_handles_labels()

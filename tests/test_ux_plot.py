@@ -113,3 +113,13 @@ def test_mapping_labels_are_kept(unlike_runs, tmp_path):
     groups = plotting.group_runs({unlike_runs[0]: "mine", unlike_runs[1]: "mine"})
     assert list(groups) == ["mine"] and len(groups["mine"]) == 2
     assert np.isfinite(plotting.mean_std([r for _, r in groups["mine"]], "return_discounted")[1]).all()
+
+
+def test_a_figure_without_a_baseline_says_so_in_the_divergence_panel(tmp_path, monkeypatch):
+    """TRPO and PCPO have no J_D: the panel says why it is empty instead of showing bare axes."""
+    figs = _captured_figure(monkeypatch)
+    runs = [fake_run(tmp_path / name, 4, algo=algo) for name, algo in (("t", "trpo"), ("p", "pcpo"))]
+    plotting.plot_learning_curves(runs, tmp_path / "x.png")
+    jd = figs[0].axes[2]
+    assert not jd.lines
+    assert any("no divergence" in t.get_text() for t in jd.texts), [t.get_text() for t in jd.texts]
