@@ -22,7 +22,10 @@ stage() {
     # PCPO, seed 0, at Table 1's delta and at the CPO paper's 1e-2 (a labelled variant, run ids "-delta0.01-"), together
     ant-probe) $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --out results/study &
                $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set delta=0.01 --out results/study
-               wait ;;
+               wait
+               # and at sb3-contrib's trust region for 8 action dimensions (0.08), which walked Ant-v5 in 1e6 steps
+               # (docs/benchmarks.md): PCPO and TRPO, the first 300 updates
+               $E learning --tasks AntCircle --methods pcpo,trpo --seeds 1 $W --set delta=0.08 --updates 300 --out results/study ;;
     # the question the budget rests on: point circle's PCPO at 200 updates of 50,000 (the same samples as
     # 1,000 of 10,000). Nothing to run: a run's id leaves out its number of updates, so those runs are
     # the first 200 updates of results/paper's PCPO runs (the same ids, the same seeds and batch);
