@@ -93,8 +93,12 @@ MUTATIONS = [
              "rule=cfg.hd_rule,", 'rule="paper",',
              "the trainer applies the paper's h_D rule whatever hd_rule says"),
     Mutation("sampling_in_workers_noise", "spacerl/sampling.py",
-             "for i, g in enumerate(generators)])", "for i, g in enumerate(generators[:1] * len(generators))])",
+             "draw(obs[i:i + 1], g) for i, g in enumerate(generators)])",
+             "draw(obs[i:i + 1], g) for i, g in enumerate(generators[:1] * len(generators))])",
              "every copy of a worker-side rollout draws from the first copy's noise generator"),
+    Mutation("critic_standardise_ignored", "spacerl/critics.py",
+             "            if self.standardise_targets:\n", "            if True:\n",
+             "critic_standardise=False still standardises the critics' targets"),
 ]
 
 

@@ -137,6 +137,10 @@ class TrainConfig:
     critic_lr: float = _help("Adam learning rate of the critics", 1e-3)
     critic_epochs: int = _help("epochs of critic fitting per update", 5)
     critic_minibatch: int = _help("minibatch size of critic fitting", 2048)
+    critic_standardise: bool = _help("fit each MLP critic on its targets standardised at every fit (mean 0, std 1), "
+                                     "as rllab's regressors do; false: on the raw targets, as Stable-Baselines3 "
+                                     "does, which closed most of the gap to sb3-contrib's TRPO on HalfCheetah-v5 "
+                                     "(docs/benchmarks.md)", True)
     init_log_std: float | None = _help("initial log standard deviation of a Gaussian policy (default 0; the ant "
                                        "tasks: log 150, the torque range's half)")
     # sampling and compute

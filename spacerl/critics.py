@@ -3,8 +3,8 @@
 The three critics are independent networks (docs/specification.md §1: separate critics); they are stored as
 one stacked module so a single batched matrix product evaluates all of them, and fitted
 together (the sum of their losses has independent gradients, and Adam is per-parameter, so
-this equals fitting each alone). Targets are standardised per critic at every fit, as
-rllab's regressors do.
+this equals fitting each alone). Targets are standardised per critic at every fit, as rllab's
+regressors do (``critic_standardise``, on by default; off: the raw targets, as Stable-Baselines3).
 """
 
 from __future__ import annotations
@@ -27,8 +27,10 @@ class StackedMLPCritic(nn.Module):
     grouped convolution over the three heads measured 2.4× slower.)
     """
 
-    def __init__(self, obs_dim: int, hidden=(64, 32), activation="tanh", n_heads=3, obs_shape=None):
+    def __init__(self, obs_dim: int, hidden=(64, 32), activation="tanh", n_heads=3, obs_shape=None,
+                 standardise_targets: bool = True):
         super().__init__()
+        self.standardise_targets = bool(standardise_targets)
         if activation not in ACTIVATIONS:
             raise ValueError(f"unknown activation {activation!r}")
         self.spec = dict(kind="mlp", obs_dim=int(obs_dim), hidden=[int(h) for h in hidden], activation=activation,
@@ -75,16 +77,22 @@ class StackedMLPCritic(nn.Module):
 
     def fit(self, obs, targets: torch.Tensor, optimizer: torch.optim.Optimizer,
             epochs: int, minibatch: int, generator: torch.Generator) -> float:
-        """Regress every head on its targets (shape (n_heads, batch)); returns the final MSE (normalised).
+        """Regress every head on its targets (shape (n_heads, batch)), standardised per head unless
+        ``standardise_targets`` is false; returns the final MSE (of the standardised targets, or the raw ones).
 
         ``obs`` is a tensor or a numpy array of any dtype (pixels stay uint8); each minibatch
         is converted on its own.
         """
         device = targets.device
         with torch.no_grad():
-            self.target_mean.copy_(targets.mean(1))
-            self.target_std.copy_(targets.std(1).clamp_min(1e-6))
-            z = (targets - self.target_mean[:, None]) / self.target_std[:, None]
+            if self.standardise_targets:
+                self.target_mean.copy_(targets.mean(1))
+                self.target_std.copy_(targets.std(1).clamp_min(1e-6))
+                z = (targets - self.target_mean[:, None]) / self.target_std[:, None]
+            else:  # the raw targets: the network's output is the value
+                self.target_mean.zero_()
+                self.target_std.fill_(1.0)
+                z = targets
         n = obs.shape[0]
         loss = torch.tensor(float("nan"))
         for _ in range(epochs):
@@ -145,10 +153,13 @@ class LinearCritic(nn.Module):
         return sq / targets.numel()
 
 
-def build_critic(kind: str, obs_dim: int, hidden=(64, 32), activation="tanh", n_heads=3, obs_shape=None) -> nn.Module:
-    """``n_heads`` critics: ``mlp`` (neural networks; CNNs for image observations) or ``linear``."""
+def build_critic(kind: str, obs_dim: int, hidden=(64, 32), activation="tanh", n_heads=3, obs_shape=None,
+                 standardise_targets: bool = True) -> nn.Module:
+    """``n_heads`` critics: ``mlp`` (neural networks; CNNs for image observations) or ``linear``
+    (``standardise_targets``: the MLP critics' fit, see :meth:`StackedMLPCritic.fit`)."""
     if kind == "mlp":
-        return StackedMLPCritic(obs_dim, hidden, activation, n_heads, obs_shape=obs_shape)
+        return StackedMLPCritic(obs_dim, hidden, activation, n_heads, obs_shape=obs_shape,
+                                standardise_targets=standardise_targets)
     if kind == "linear":
         return LinearCritic(obs_dim, n_heads)
     raise ValueError(f"unknown critic {kind!r}; choose mlp or linear")

@@ -235,7 +235,8 @@ class Trainer:
         obs_dim = int(np.prod(obs_space.shape))
         cnn = self.policy.spec["kind"].endswith("_cnn")
         self.critic = build_critic(cfg.critic, obs_dim, cfg.policy_hidden, "tanh", n_heads=3,
-                                   obs_shape=tuple(obs_space.shape) if cnn else None)
+                                   obs_shape=tuple(obs_space.shape) if cnn else None,
+                                   standardise_targets=cfg.critic_standardise)
         self.policy.to(self.device)
         self.critic.to(self.device)
         self.critic_opt = torch.optim.Adam(self.critic.parameters(), lr=cfg.critic_lr) if cfg.critic == "mlp" else None

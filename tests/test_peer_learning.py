@@ -56,3 +56,31 @@ def test_final_return_takes_the_episodes_of_the_last_tenth_of_the_steps():
     rec = dict(steps_done=1000, episodes=[[100, 1.0, 100], [899, 2.0, 100], [901, 4.0, 2], [1000, 6.0, 99]])
     assert peer.final_return(rec) == 5.0
     assert np.allclose(peer.binned(rec, np.array([0, 500, 1000.5])), [1.0, 4.0])
+
+
+def test_the_raw_critic_diagnosis_patch_is_the_library_setting_critic_standardise_false(monkeypatch):
+    """The committed `raw_critic` runs (a benchmark-side patch) are what `critic_standardise=False` computes."""
+    import torch
+
+    from spacerl.critics import StackedMLPCritic
+
+    monkeypatch.setattr(StackedMLPCritic, "fit", StackedMLPCritic.fit)  # restored after the test
+    obs = torch.as_tensor(np.random.default_rng(0).normal(size=(300, 4)), dtype=torch.float32)
+    targets = torch.as_tensor(np.random.default_rng(1).normal(50.0, 20.0, size=(3, 300)), dtype=torch.float32)
+
+    def fitted(**kwargs):
+        torch.manual_seed(3)
+        critic = StackedMLPCritic(4, (8, 8), **kwargs)
+        opt = torch.optim.Adam(critic.parameters(), lr=1e-3)
+        for k in range(3):  # warm-started fits, as in training
+            critic.fit(obs, targets + 10.0 * k, opt, 2, 64, torch.Generator().manual_seed(k))
+        return critic
+
+    library = fitted(standardise_targets=False)
+    standardised = fitted()
+    peer.apply_patches(["raw_critic"])
+    patched = fitted()
+    for a, b, c in zip(library.state_dict().values(), patched.state_dict().values(), standardised.state_dict().values()):
+        assert torch.equal(a, b)
+    assert not all(torch.equal(a, c) for a, c in zip(library.state_dict().values(), standardised.state_dict().values()))
+    assert torch.equal(library.target_mean, torch.zeros(3)) and torch.equal(library.target_std, torch.ones(3))

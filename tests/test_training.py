@@ -164,3 +164,30 @@ def test_multiple_baselines_use_the_nearest(tmp_path, baseline_file):
     rows = spacerl.train("PointCircle", algo="space", baseline=[far, baseline_file], run_dir=tmp_path / "m",
                          updates=2, **SMALL).rows
     assert [r["baseline"] for r in rows] == [1, 1]  # the trained policy is nearer than the far heuristic
+
+
+def test_critic_standardise_false_reaches_the_critics_and_stays_with_the_run(tmp_path):
+    """The critics fit the raw targets (their output scale stays 0/1) in the run and in its resumption;
+    the default standardises them."""
+    import json
+
+    from safetensors.torch import load_file
+
+    import spacerl
+
+    def scales(run):
+        t = load_file(str(run / "checkpoint.safetensors"))
+        return t["critic.target_mean"], t["critic.target_std"]
+
+    raw, std = tmp_path / "raw", tmp_path / "std"
+    for run, extra in ((raw, {"critic_standardise": False}), (std, {})):
+        spacerl.train("PointCircle", algo="trpo", run_dir=run, updates=1, batch_size=200, progress=False,
+                      tensorboard=False, **extra)
+    assert json.loads((raw / "config.json").read_text())["config"]["critic_standardise"] is False
+    mean, sd = scales(raw)
+    assert mean.eq(0).all() and sd.eq(1).all()
+    mean, sd = scales(std)
+    assert not mean.eq(0).all() and not sd.eq(1).all()
+    spacerl.train("PointCircle", run_dir=raw, updates=2, resume=True, progress=False)
+    mean, sd = scales(raw)
+    assert mean.eq(0).all() and sd.eq(1).all()
