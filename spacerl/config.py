@@ -139,8 +139,8 @@ class TrainConfig:
     critic_minibatch: int = _help("minibatch size of critic fitting", 2048)
     critic_standardise: bool = _help("fit each MLP critic on its targets standardised at every fit (mean 0, std 1), "
                                      "as rllab's regressors do; false: on the raw targets, as Stable-Baselines3 "
-                                     "does, which closed most of the gap to sb3-contrib's TRPO on HalfCheetah-v5 "
-                                     "(docs/benchmarks.md)", True)
+                                     "does (beside sb3-contrib's TRPO: better on HalfCheetah-v5, no change on "
+                                     "Ant-v5, worse on Hopper-v5; docs/benchmarks.md)", True)
     init_log_std: float | None = _help("initial log standard deviation of a Gaussian policy (default 0; the ant "
                                        "tasks: log 150, the torque range's half)")
     # sampling and compute

@@ -5,7 +5,7 @@
 # Long runs (Ant-v5) go as one chunk per call, so that the machine's job slots go to others in between.
 # runs/peer/ is not committed, except the state of a run left unfinished at the end of a session
 # (git add -f: its checkpoint at the last finished chunk, config.json, progress.csv), so that it
-# resumes from a fresh clone: 2026-12-17, Ant-v5 spacerl-sb3_units seed 1 at update 200 of 489.
+# resumes from a fresh clone (none is left unfinished now).
 set -u
 cd "$(dirname "$0")/../.."
 export OMP_NUM_THREADS=1 MKL_NUM_THREADS=1
@@ -33,6 +33,18 @@ done
 for seed in 0 1 2; do
   $R --lib spacerl --task HalfCheetah-v5 --seed $seed --variant defaults --set 'policy_hidden=[64,32]' \
      --set cg_iters=10 --set cg_damping=1e-5 --set fisher_subsample=0.2 --set critic_epochs=5 --set critic_minibatch=2048
+done
+# more seeds on HalfCheetah-v5 (both libraries), and the critic's raw targets / SB3's initialisation at sb3-contrib's units
+for seed in 3 4; do
+  $R --lib spacerl --task HalfCheetah-v5 --seed $seed --variant sb3_units --set delta=0.06 --set cg_damping=0.6
+  $R --lib sb3 --task HalfCheetah-v5 --seed $seed
+done
+for seed in 0 1 2; do
+  $R --lib spacerl --task HalfCheetah-v5 --seed $seed --variant sb3_units_raw_critic --patch raw_critic --set delta=0.06 --set cg_damping=0.6
+  $R --lib spacerl --task Hopper-v5 --seed $seed --variant sb3_units_raw_critic --patch raw_critic --set delta=0.03 --set cg_damping=0.3
+  $R --lib spacerl --task Hopper-v5 --seed $seed --variant sb3_units --set delta=0.03 --set cg_damping=0.3
+  $R --lib spacerl --task Ant-v5 --seed $seed --variant sb3_units_raw_critic --patch raw_critic --set delta=0.08 --set cg_damping=0.8
+  $R --lib spacerl --task Ant-v5 --seed $seed --variant sb3_units_sb3_init --patch sb3_init --set delta=0.08 --set cg_damping=0.8
 done
 cpuslot python benchmarks/peer_learning.py evaluate --missing   # final-policy evaluation of runs that lack one
 python benchmarks/peer_learning.py report
