@@ -200,6 +200,21 @@ def test_run_ids_of_the_committed_quick_runs_are_stable():
     assert len(ids) == 215 and ids <= {p.name for p in runs.iterdir()}
 
 
+def test_run_ids_of_the_committed_study_runs_are_stable():
+    """The same for results/study: the point tasks' learning grid and the ant probes are found again."""
+    from pathlib import Path
+
+    from spacerl.experiments.grids import expand
+
+    runs = Path(__file__).resolve().parent.parent / "results" / "study" / "runs"
+    if not runs.is_dir():
+        pytest.skip("no committed results in this checkout")
+    ids = {s.run_id for s in expand("learning", ["PointCircle", "PointGather"], 3, "study")}
+    ids |= {s.run_id for d in (0.01, 0.08) for s in expand("learning", ["AntCircle"], 1, "study", algos=["pcpo"],
+                                                            settings={"delta": d})}
+    assert len(ids) == 14 and ids <= {p.name for p in runs.iterdir()}
+
+
 def test_a_figure_on_another_task_joins_the_summary_and_commands(tmp_path):
     """Running fig12 on a second task into the same directory keeps the first task's rows and
     command line; running it again on the same task replaces them (table2.md likewise)."""

@@ -39,7 +39,7 @@ STUDY_BUDGETS = {name: spec.study_budget for name, spec in TASKS.items()}
 #: ("auto": the task decides). Left out of a run's id at that value, so ids stay stable.
 SETTINGS_ADDED_LATER = {"network": "auto", "sampling": "auto", "env_kwargs": None, "divergence": "kl",
                         "max_divergence_kl": None, "baseline_log_std": None,
-                        "hd_rule": "paper", "hd_growth": 0.1}
+                        "hd_rule": "paper", "hd_growth": 0.1, "critic_standardise": True}
 TABLE2_UPDATES = 5  # Table 2 times a few updates at the paper's batch size
 #: Tasks whose environment's default settings changed after runs were committed, with a name
 #: of the current settings that enters their runs' ids, so that a run directory made under the
