@@ -13,7 +13,6 @@ from __future__ import annotations
 import csv
 import math
 import statistics
-import sys
 from collections import Counter, OrderedDict
 from pathlib import Path
 
@@ -264,7 +263,8 @@ def learning(out):
         return
     print("## Do the reference learners learn? TRPO (reward only) and PCPO\n")
     print("Initial J_R and J_C: update 1's batch (the initial policy π^0). \"Clearly above\": final J_R − "
-          "initial J_R > 3 seed stds of the final J_R. Point tasks: the final J_R against PCPO's at the paper's "
+          "initial J_R > 3 seed stds of the final J_R (undecided with one seed). "
+          "Point tasks: the final J_R against PCPO's at the paper's "
           f"budget ({', '.join(f'{t} {v:g}' for t, v in PAPER_BUDGET_PCPO.items())}).\n")
     cells = []
     for task in TASKS:
@@ -273,11 +273,12 @@ def learning(out):
             init_jr, init_jc = ms(f["return_discounted"] for f in first), ms(f["cost"] for f in first)
             jr, jc = ms(r["final_return_discounted"] for r in rs), ms(r["final_cost"] for r in rs)
             clearly = jr[0] - init_jr[0] > 3 * jr[1]
+            verdict = "n/a (one seed)" if len(rs) < 2 else "yes" if clearly else "**no**"
             paper = PAPER_BUDGET_PCPO.get(task) if rs[0]["algo"] == "pcpo" else None
             share = f"{100 * jr[0] / paper:.0f} %" if paper else "–"
             updates = ", ".join(sorted({r["updates"] for r in rs}))
             cells.append([task, method, f"{len(rs)} ({updates} updates)", fmt(*init_jr), fmt(*jr), fmt(*init_jc),
-                          fmt(*jc), "yes" if clearly else "**no**", share])
+                          fmt(*jc), verdict, share])
     table(cells, ["task", "method", "seeds (updates)", "initial J_R", "final J_R", "initial J_C", "final J_C",
                   "clearly above initial", "of PCPO at the paper's budget"])
 
@@ -411,11 +412,22 @@ def main(out, paper=None):
     table2(out)
 
 
+def parse_args(argv=None):
+    import argparse
+
+    parser = argparse.ArgumentParser(description="The numbers behind each claim of docs/specification.md §6.2, "
+                                                 "as markdown, from an experiment directory.")
+    parser.add_argument("out", nargs="?", default="results/quick",
+                        help="the experiment directory (its summary.csv and runs/; default results/quick)")
+    parser.add_argument("--paper", metavar="DIR", default=None,
+                        help="the paper-budget directory the study budget is compared with (results/paper)")
+    args = parser.parse_args(argv)
+    for name, path in (("", args.out), ("--paper ", args.paper)):
+        if path is not None and not (Path(path) / "summary.csv").is_file():
+            parser.exit(2, f"error: {name}{path} has no summary.csv (run an experiment into it first)\n")
+    return args
+
+
 if __name__ == "__main__":
-    args = sys.argv[1:]
-    paper_dir = None
-    if "--paper" in args:  # --paper DIR: the paper-budget runs the study budget is compared with
-        i = args.index("--paper")
-        paper_dir = args[i + 1]
-        del args[i:i + 2]
-    main(args[0] if args else "results/quick", paper_dir)
+    args = parse_args()
+    main(args.out, args.paper)

@@ -485,3 +485,53 @@ def test_experiment_set_applies_to_every_method_with_its_own_ids_and_labels(caps
     assert main(["experiment", "learning", "--tasks", "AntCircle", "--seeds", "1", "--budget", "study",
                  "--set", "delta=0.01", "--dry-run"]) == 0
     assert "AntCircle-pcpo-delta0.01-s0" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--help"], None),
+    (["/nonexistent-spacerl-dir"], "has no summary.csv"),
+    (["results/study", "--paper"], "expected one argument"),
+])
+def test_claims_script_takes_help_and_bad_input_without_a_traceback(argv, message):
+    """``scripts/claims.py --help`` prints its usage; a directory without a summary.csv, or a
+    ``--paper`` without its directory, is one ``error:`` line and exit status 2 (it used to take
+    ``--help`` for a directory and print an empty report)."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "scripts" / "claims.py"
+    done = subprocess.run([sys.executable, str(script), *argv], capture_output=True, text=True,
+                          cwd=script.parent.parent)
+    if message is None:
+        assert done.returncode == 0 and done.stdout.startswith("usage:") and "--paper" in done.stdout
+        return
+    assert done.returncode == 2 and done.stdout == ""
+    lines = done.stderr.strip().splitlines()
+    assert "Traceback" not in done.stderr and message in lines[-1] and "error:" in lines[-1]
+
+
+def test_claims_learning_table_says_n_a_for_one_seed(tmp_path, capsys):
+    """With one seed there is no seed spread, so "clearly above the initial policy" cannot be
+    decided: the learning table says so instead of a "yes" from a spread of 0."""
+    import csv
+
+    claims = _claims_script()
+    fields = ["experiment", "task", "method", "algo", "run_id", "final_return_discounted", "final_cost", "updates"]
+    rows = [dict(experiment="learning", task="AntCircle", method="PCPO", algo="pcpo", run_id="one",
+                 final_return_discounted="1.3", final_cost="50", updates="300")]
+    rows += [dict(experiment="learning", task="PointCircle", method="PCPO", algo="pcpo", run_id=f"pc{s}",
+                  final_return_discounted=str(1000 + 10 * s), final_cost="5", updates="1000") for s in range(3)]
+    with open(tmp_path / "summary.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
+    for r in rows:
+        (tmp_path / "runs" / r["run_id"]).mkdir(parents=True)
+        (tmp_path / "runs" / r["run_id"] / "progress.csv").write_text("update,return_discounted,cost\n1,-4.3,70\n")
+    claims.learning(tmp_path)
+    text = capsys.readouterr().out
+    ant = next(ln for ln in text.splitlines() if ln.startswith("| AntCircle |"))
+    point = next(ln for ln in text.splitlines() if ln.startswith("| PointCircle |"))
+    assert "n/a (one seed)" in ant and "| yes |" not in ant
+    assert "| yes |" in point
