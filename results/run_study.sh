@@ -4,25 +4,30 @@
 # partial grid is already a 3-seed answer (issues 26 and 27). Every command is resumable:
 # finished runs are skipped, interrupted ones resumed from their committed checkpoints, so
 # re-running this script on any machine continues where it stopped. Two runs at a time, one
-# torch thread each. With SPACERL_SNAPSHOT=DIR the runs import spacerl from DIR (`git archive`
-# of a commit), so that edits in a working tree cannot change a grid half-way.
+# torch thread each: CHAINS (default 2) copies of the stage list run side by side, each
+# experiment with one worker, and share the grid through the runs' lock files (a chain skips a
+# run the other holds and goes on; the chain that finishes an experiment last writes its
+# complete figure), so that no core idles at the end of an experiment with an odd number of
+# runs. Each experiment goes through cpuslot (the machine's job queue, or scripts/cpuslot). With
+# SPACERL_SNAPSHOT=DIR the runs import spacerl from DIR (`git archive` of a commit), so that
+# edits in a working tree cannot change a grid half-way.
 #   bash results/run_study.sh [STAGE...]   (default: every stage, in order)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 if [ -f .venv/bin/activate ]; then . .venv/bin/activate; fi
 export OMP_NUM_THREADS=1
 if [ -n "${SPACERL_SNAPSHOT:-}" ]; then export PYTHONPATH="$SPACERL_SNAPSHOT"; fi
-E="python -m spacerl.cli experiment"
-W="--workers 2 --budget study"
+cpuslot() { if type -P cpuslot >/dev/null; then command cpuslot "$@"; else scripts/cpuslot "$@"; fi; }
+E="cpuslot python -m spacerl.cli experiment"
+W="--workers 1 --budget study"
 stage() {
   case "$1" in
     # issue 26's evidence: the reference learners, TRPO (reward only) and PCPO, 3 seeds
     point-learning) $E learning --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
     # whether the ant learns at Table 1's delta and number of updates (issue 26):
     # PCPO, seed 0, at Table 1's delta and at the CPO paper's 1e-2 (a labelled variant, run ids "-delta0.01-"), together
-    ant-probe) $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --out results/study &
+    ant-probe) $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --out results/study
                $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set delta=0.01 --out results/study
-               wait
                # and at sb3-contrib's trust region for 8 action dimensions (0.08), which walked Ant-v5 in 1e6 steps
                # (docs/benchmarks.md): PCPO and TRPO, the first 300 updates
                $E learning --tasks AntCircle --methods pcpo,trpo --seeds 1 $W --set delta=0.08 --updates 300 --out results/study ;;
@@ -54,7 +59,19 @@ stage() {
 }
 stages=("$@")
 if [ ${#stages[@]} -eq 0 ]; then stages=(point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing); fi
+known=" point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing selection-points "
 for s in "${stages[@]}"; do
-  echo "$(date -u +%FT%H:%M) stage $s"
-  stage "$s" || echo "$(date -u +%FT%H:%M) stage $s ended rc=$?"
+  if [[ "$known" != *" $s "* ]]; then echo "error: unknown stage $s; choose from:$known" >&2; exit 2; fi
 done
+trap 'kill 0' INT TERM  # stopping the script stops its chains and their runs (each resumes next time)
+chain() {
+  for s in "${stages[@]}"; do
+    echo "$(date -u +%FT%H:%M) chain $1: stage $s"
+    stage "$s" || echo "$(date -u +%FT%H:%M) chain $1: stage $s ended rc=$?"
+  done
+}
+for ((c = 1; c <= ${CHAINS:-2}; c++)); do
+  chain "$c" &
+  sleep 20  # the first chain takes its first run's lock before the next one looks
+done
+wait
