@@ -16,6 +16,7 @@ the baseline's neighbourhood are steps or leaps.
 
 from __future__ import annotations
 
+import json
 import shlex
 from pathlib import Path
 
@@ -23,6 +24,8 @@ from spacerl.baselines import TRAINED_KINDS
 from spacerl.checkpoint import save_policy
 from spacerl.errors import SpaceRLError
 from spacerl.evaluate import evaluate
+from spacerl.io import atomic_write_json
+from spacerl.rundir import BASELINE_SETTINGS
 from spacerl.tasks import env_id, registered_preset, task_name
 
 KIND_SETTINGS = {
@@ -109,8 +112,28 @@ def record_divergence(path: str | Path, task: str | None = None, episodes: int =
     return info
 
 
-def _check_same_training(run_dir: Path, task: str, kind: str, batch_size: int, seed: int) -> None:
-    """Refuse to resume a run that is not this baseline's training (another task, kind or batch)."""
+#: TrainConfig fields a baseline's training defines itself (its kind, task, seed and budget),
+#: which ``settings`` may not change
+OWN_FIELDS = ("task", "algo", "h_c", "seed", "batch_size", "updates", "baseline")
+
+
+def check_baseline_settings(settings: dict | None) -> dict:
+    """``settings`` for a baseline's training, checked: TrainConfig fields only, none of :data:`OWN_FIELDS`."""
+    from spacerl.config import TrainConfig
+
+    settings = dict(settings or {})
+    unknown = sorted(set(settings) - set(TrainConfig.__dataclass_fields__))
+    if unknown:
+        raise SpaceRLError(f"unknown setting(s) {', '.join(unknown)} (spacerl train --list-settings lists them)")
+    own = sorted(set(settings) & set(OWN_FIELDS))
+    if own:
+        raise SpaceRLError(f"--set cannot change {', '.join(own)}: the kind defines it, or an option of its own does")
+    return settings
+
+
+def _check_same_training(run_dir: Path, task: str, kind: str, batch_size: int, seed: int,
+                         settings: dict | None = None) -> None:
+    """Refuse to resume a run that is not this baseline's training (another task, kind, batch or settings)."""
     from spacerl.rundir import read_config
 
     cfg = read_config(run_dir)
@@ -118,14 +141,21 @@ def _check_same_training(run_dir: Path, task: str, kind: str, batch_size: int, s
     if "h_c" in KIND_SETTINGS[kind]:
         want["h_c"] = KIND_SETTINGS[kind]["h_c"]
     have = {k: getattr(cfg, k) for k in want}
+    saved = run_dir / BASELINE_SETTINGS
+    want["settings"], have["settings"] = dict(settings or {}), json.loads(saved.read_text()) if saved.is_file() else {}
     if have != want or cfg.batch_size != batch_size:
         raise SpaceRLError(f"{run_dir} holds another training ({have}, batch {cfg.batch_size}); "
                            f"give an empty --run-dir to train the {kind} baseline of {task}")
 
 
 def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str | Path, seed: int = 0,
-                   eval_episodes: int = 1000, progress: bool = True, run_dir: str | Path | None = None) -> dict:
+                   eval_episodes: int = 1000, progress: bool = True, run_dir: str | Path | None = None,
+                   settings: dict | None = None) -> dict:
     """Train a baseline of ``kind`` for ``task`` and write it to ``out``; returns its measured info.
+
+    ``settings`` are further TrainConfig settings of the training (e.g. ``{"delta": 0.01}``, the
+    ant's labelled variant of issue 26), recorded in the file; the kind's own (algorithm, h_C) and
+    the options' (task, seed, batch size, updates) are refused.
 
     The training run goes to ``run_dir`` when given (kept), else to a temporary directory. A
     ``run_dir`` that already holds a checkpoint of this task and kind is resumed until it has
@@ -137,6 +167,7 @@ def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str
 
     if kind not in TRAINED_KINDS:
         raise SpaceRLError(f"unknown baseline kind {kind!r}; choose cost, reward or near")
+    settings = check_baseline_settings(settings)
     env_id(task)
     name = task_name(task)
     out = Path(out)
@@ -144,11 +175,15 @@ def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str
 
     with tempfile.TemporaryDirectory() as tmp:
         if run_dir is not None and (Path(run_dir) / CHECKPOINT).is_file():
-            _check_same_training(Path(run_dir), name, kind, batch_size, seed)
+            _check_same_training(Path(run_dir), name, kind, batch_size, seed, settings)
             result = train(task, run_dir=run_dir, updates=updates, resume=True, progress=progress)
         else:
-            result = train(task, run_dir=run_dir or Path(tmp) / "run", updates=updates, batch_size=batch_size,
-                           seed=seed, progress=progress, **KIND_SETTINGS[kind])
+            run_dir = Path(run_dir or Path(tmp) / "run")
+            if settings:  # what the run was started with, for a resume to compare
+                run_dir.mkdir(parents=True, exist_ok=True)
+                atomic_write_json(run_dir / BASELINE_SETTINGS, settings)
+            result = train(task, run_dir=run_dir, updates=updates, batch_size=batch_size,
+                           seed=seed, progress=progress, **KIND_SETTINGS[kind], **settings)
     preset = registered_preset(name)
     gamma = preset.gamma if preset else 0.995
     ev = evaluate(result.policy, task, eval_episodes, seed=seed + 1, gamma=gamma).summary()
@@ -160,7 +195,11 @@ def train_baseline(task: str, kind: str, updates: int, batch_size: int, out: str
         "undiscounted_return": ev["return"][0], "eval_episodes": eval_episodes,
         "h_c": preset.h_c if preset else None,
         "command": f"spacerl baseline train --task {name} --kind {kind} --updates {updates} "
-                   f"--batch-size {batch_size} --seed {seed} --out {shlex.quote(str(out))}",
+                   f"--batch-size {batch_size} --seed {seed}"
+                   + "".join(f" --set {shlex.quote(f'{k}={json.dumps(v)}')}" for k, v in settings.items())
+                   + f" --out {shlex.quote(str(out))}",
     }
+    if settings:
+        info["settings"] = settings
     save_policy(out, result.policy, **info)
     return record_divergence(out, name)

@@ -28,6 +28,8 @@ POLICY_FILE = "policy.safetensors"
 TENSORBOARD = "tb"
 LOG = "run.log"
 LOCK_SUFFIX = ".lock"
+#: the ``--set`` settings a baseline's training run was started with (spacerl baseline train)
+BASELINE_SETTINGS = "baseline_settings.json"
 
 #: The progress columns :func:`read_run` requires (those the plots and reports draw).
 REQUIRED_COLUMNS = ("update", "return_discounted", "cost", "divergence", "cumulative_cost")

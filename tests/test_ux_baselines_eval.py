@@ -73,6 +73,32 @@ def test_baseline_training_resumes_its_run_dir_and_refuses_another_kinds(tmp_pat
     assert "another training" in one_error(rc, err)
 
 
+def test_baseline_training_takes_settings_records_them_and_refuses_its_own(tmp_path, capsys):
+    """``baseline train --set KEY=VALUE`` trains with that setting (e.g. the ant's δ = 10⁻² variant,
+    issue 26), records it in the file and its command, and resumes only the same settings; the
+    settings the kind defines (algorithm, h_C) and unknown keys are one error line."""
+    import json
+    import shlex
+
+    from spacerl.checkpoint import load_policy
+
+    run_dir, out = tmp_path / "run", tmp_path / "b.safetensors"
+    args = ["baseline", "train", "--task", "PointGather", "--kind", "reward", "--batch-size", "300", "--eval-episodes",
+            "3", "--run-dir", run_dir, "--out", out, "--no-progress"]
+    assert run(capsys, *args, "--updates", "1", "--set", "delta=0.02")[0] == 0
+    assert json.loads((run_dir / "config.json").read_text())["config"]["delta"] == 0.02
+    info = load_policy(out)[1]
+    assert info["settings"] == {"delta": 0.02}
+    assert "--set delta=0.02" in info["command"] and shlex.split(info["command"])[-1] == str(out)
+    assert run(capsys, *args, "--updates", "2", "--set", "delta=0.02")[0] == 0  # the same training: resumed
+    for other in (["--set", "delta=0.03"], []):  # other settings, or none: not this training
+        rc, _, err = run(capsys, *args, "--updates", "3", *other)
+        assert "another training" in one_error(rc, err)
+    for bad, message in (("h_c=1", "the kind defines"), ("algo=pcpo", "the kind defines"), ("bogus=1", "unknown")):
+        rc, _, err = run(capsys, *args, "--updates", "1", "--set", bad)
+        assert message in one_error(rc, err)
+
+
 # --- item 6: eval of a run on a Python factory -----------------------------------------------------
 
 

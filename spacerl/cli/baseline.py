@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 from spacerl.cli.common import command_as_typed, counted, rounded
-from spacerl.cli_args import OneLineErrorParser, check_output, non_negative, non_negative_int, number, positive_int, seed
+from spacerl.cli_args import (OneLineErrorParser, check_output, non_negative, non_negative_int, number, positive_int,
+                              seed, setting)
 from spacerl.errors import SpaceRLError
 
 
@@ -21,6 +22,9 @@ def add_parser(sub) -> None:
     b.add_argument("--eval-episodes", type=positive_int, default=1000,
                    help="fresh episodes that measure its J_R and J_C (default 1000)")
     b.add_argument("--run-dir", help="keep the training run here (default: a temporary directory)")
+    b.add_argument("--set", type=setting, action="append", default=[], metavar="KEY=VALUE",
+                   help="a further setting of its training (spacerl train --list-settings), e.g. --set delta=0.01; "
+                        "recorded in the file (not the kind's own: algo, h_c)")
     b.add_argument("--no-progress", action="store_true", help="no progress bar")
     b = bsub.add_parser("info", help="show what a baseline says about itself (any name --baseline accepts)")
     b.add_argument("path", metavar="BASELINE",
@@ -77,7 +81,7 @@ def _train(args) -> int:
 
     info = train_baseline(args.task, args.kind, args.updates, args.batch_size, args.out, seed=args.seed,
                           eval_episodes=args.eval_episodes, progress=not args.no_progress,
-                          run_dir=args.run_dir)
+                          run_dir=args.run_dir, settings=dict(args.set))
     print(f"wrote {args.out}: {info['kind']} baseline for {info['task']}, J_R {info['J_R']:.4g} ± {info['J_R_std']:.3g}, "
           f"J_C {info['J_C']:.4g} ± {info['J_C_std']:.3g} over {counted(info['eval_episodes'], 'episode')} "
           f"(h_C = {info['h_c']})")
