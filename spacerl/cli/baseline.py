@@ -3,8 +3,7 @@
 from __future__ import annotations
 
 from spacerl.cli.common import command_as_typed, counted, rounded
-from spacerl.cli_args import (OneLineErrorParser, check_output, non_negative, non_negative_int, number, positive_int,
-                              seed, setting)
+from spacerl.cli_args import OneLineErrorParser, check_output, non_negative, non_negative_int, number, positive_int, seed, setting
 from spacerl.errors import SpaceRLError
 
 
