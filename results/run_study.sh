@@ -20,6 +20,15 @@ if [ -n "${SPACERL_SNAPSHOT:-}" ]; then export PYTHONPATH="$SPACERL_SNAPSHOT"; f
 cpuslot() { if type -P cpuslot >/dev/null; then command cpuslot "$@"; else scripts/cpuslot "$@"; fi; }
 E="cpuslot python -m spacerl.cli experiment"
 W="--workers 1 --budget study"
+# STUDY_ECHO=1: print each experiment's arguments instead of running it (one chain; the tests
+# check every command this way with --dry-run)
+if [ -n "${STUDY_ECHO:-}" ]; then E="echo experiment"; CHAINS=1; fi
+# issue 27's central comparison on TASKS: fig10's SPACE (pi_B^cost; car-racing pi_B^demo) against PCPO, and
+# fig12's dynamic against fixed h_D (fig12 has SPACE methods only, so no --methods there)
+central() {
+  $E fig10 --tasks "$1" --methods space,pcpo --seeds 3 $W --out results/study
+  $E fig12 --tasks "$1" --seeds 3 $W --out results/study
+}
 stage() {
   case "$1" in
     # issue 26's evidence: the reference learners, TRPO (reward only) and PCPO, 3 seeds
@@ -37,21 +46,11 @@ stage() {
     # scripts/claims.py --budget-question reads them there.
     pc-batch) echo "pc-batch: answered by the first 200 updates of results/paper/runs/PointCircle-pcpo-s{0,1,2}-*" ;;
     # issue 27: SPACE (pi_B^cost) against PCPO, dynamic against fixed h_D, seeds 0-2
-    point-space) for fig in fig10 fig12; do
-                   $E "$fig" --tasks PointCircle,PointGather --methods space,pcpo --seeds 3 $W --out results/study
-                 done ;;
-    bottleneck) $E learning --tasks Bottleneck --seeds 3 $W --out results/study
-                for fig in fig10 fig12; do
-                  $E "$fig" --tasks Bottleneck --methods space,pcpo --seeds 3 $W --out results/study
-                done ;;
-    grid) $E learning --tasks Grid --seeds 3 $W --out results/study
-          for fig in fig10 fig12; do $E "$fig" --tasks Grid --methods space,pcpo --seeds 3 $W --out results/study; done ;;
-    ant) for task in AntGather AntCircle; do
-           $E learning --tasks "$task" --seeds 3 $W --out results/study
-           for fig in fig10 fig12; do $E "$fig" --tasks "$task" --methods space,pcpo --seeds 3 $W --out results/study; done
-         done ;;
-    car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study
-                for fig in fig10 fig12; do $E "$fig" --tasks CarRacing --methods space,pcpo --seeds 3 $W --out results/study; done ;;
+    point-space) central PointCircle,PointGather ;;
+    bottleneck) $E learning --tasks Bottleneck --seeds 3 $W --out results/study; central Bottleneck ;;
+    grid) $E learning --tasks Grid --seeds 3 $W --out results/study; central Grid ;;
+    ant) for task in AntGather AntCircle; do $E learning --tasks "$task" --seeds 3 $W --out results/study; central "$task"; done ;;
+    car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study; central CarRacing ;;
     # issue 28's selection (results/RESULTS.md: the protocol): stage 1, every candidate on the point tasks
     selection-points) $E candidates --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
     *) echo "error: unknown stage $1" >&2; return 2 ;;
@@ -72,6 +71,6 @@ chain() {
 }
 for ((c = 1; c <= ${CHAINS:-2}; c++)); do
   chain "$c" &
-  sleep 20  # the first chain takes its first run's lock before the next one looks
+  if [ "$c" -lt "${CHAINS:-2}" ]; then sleep 20; fi  # the first chain takes its first run's lock before the next one looks
 done
 wait

@@ -535,3 +535,26 @@ def test_claims_learning_table_says_n_a_for_one_seed(tmp_path, capsys):
     point = next(ln for ln in text.splitlines() if ln.startswith("| PointCircle |"))
     assert "n/a (one seed)" in ant and "| yes |" not in ant
     assert "| yes |" in point
+
+
+def test_every_command_of_run_study_sh_is_a_valid_grid(tmp_path, capsys):
+    """results/run_study.sh, every stage, printed (STUDY_ECHO=1) and each experiment checked with
+    --dry-run: a command the experiment refuses (fig12 with ``--methods space,pcpo`` was one: fig12 has
+    SPACE methods only) fails here instead of hours into a grid."""
+    import os
+    import shlex
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    stages = ["point-learning", "ant-probe", "pc-batch", "point-space", "bottleneck", "grid", "ant", "car-racing",
+              "selection-points"]
+    done = subprocess.run(["bash", str(root / "results" / "run_study.sh"), *stages], capture_output=True, text=True,
+                          env={**os.environ, "STUDY_ECHO": "1"}, timeout=120)
+    assert done.returncode == 0, done.stderr
+    commands = [shlex.split(ln)[1:] for ln in done.stdout.splitlines() if ln.startswith("experiment ")]
+    assert len(commands) >= 15 and any(c[0] == "fig12" for c in commands)
+    for args in commands:
+        args = [str(tmp_path) if prev == "--out" else a for prev, a in zip([None, *args], args)]
+        capsys.readouterr()
+        assert main(["experiment", *args, "--dry-run"]) == 0, (args, capsys.readouterr().err)
