@@ -284,7 +284,8 @@ def plot_cost_reward_panels(panels: Mapping[str, Mapping[str, Sequence[str | Pat
 
     if not panels:
         raise SpaceRLError("no runs to plot")
-    fig, axes = plt.subplots(1, len(panels), figsize=(2.6 * len(panels), 2.9), squeeze=False)
+    width = 2.6 * len(panels)
+    fig, axes = plt.subplots(1, len(panels), figsize=(width, 2.9), squeeze=False)
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     for ax, (task, methods) in zip(axes[0], panels.items()):
         for i, (label, dirs) in enumerate(methods.items()):
@@ -301,7 +302,9 @@ def plot_cost_reward_panels(panels: Mapping[str, Mapping[str, Sequence[str | Pat
         ax.legend(fontsize=6, loc="best")
     axes[0][0].set_ylabel(math_label("J_R"), fontsize=8)
     fig.supxlabel("cumulative undiscounted constraint cost", fontsize=8)
-    if title:
-        fig.suptitle(title, fontsize=9)
+    if title:  # wrapped to the figure's width (about 14 characters per inch at 9 points)
+        import textwrap
+
+        fig.suptitle(textwrap.fill(title, width=max(20, int(14 * width))), fontsize=9)
     fig.tight_layout()
     return _save(fig, out)

@@ -123,3 +123,17 @@ def test_a_figure_without_a_baseline_says_so_in_the_divergence_panel(tmp_path, m
     jd = figs[0].axes[2]
     assert not jd.lines
     assert any("no divergence" in t.get_text() for t in jd.texts), [t.get_text() for t in jd.texts]
+
+
+def test_the_summary_figure_of_one_task_keeps_its_title_inside(tmp_path, monkeypatch):
+    """The one-page summary (issue 27) with a single panel: its long title used to run off both
+    edges of the figure; it is wrapped to the figure's width."""
+    figs = _captured_figure(monkeypatch)
+    runs = {"SPACE": [fake_run(tmp_path / "s", 4, algo="space")], "PCPO": [fake_run(tmp_path / "p", 4, algo="pcpo")]}
+    title = "SPACE against PCPO: J_R against cumulative cost (results/study, a long directory name)"
+    plotting.plot_cost_reward_panels({"Bottleneck": runs}, tmp_path / "x.png", title=title)
+    fig = figs[0]
+    fig.canvas.draw()
+    box, figure_box = fig._suptitle.get_window_extent(), fig.bbox
+    assert figure_box.x0 <= box.x0 and box.x1 <= figure_box.x1, (box, figure_box)
+    assert fig._suptitle.get_text().replace("\n", " ") == title
