@@ -24,7 +24,14 @@ def load(out: Path, fig: str) -> list[dict]:
     if not path.is_file():
         return []
     with open(path, newline="") as f:
-        return [r for r in csv.DictReader(f) if r["experiment"] == fig]
+        rows = [r for r in csv.DictReader(f) if r["experiment"] == fig]
+    # summary.csv keeps runs still in progress (with the updates they have): compare finished ones,
+    # i.e. leave out a run shorter than the longest of its (task, method)
+    longest = {}
+    for r in rows:
+        key = (r["task"], r["method"])
+        longest[key] = max(longest.get(key, 0), int(r["updates"]))
+    return [r for r in rows if int(r["updates"]) == longest[(r["task"], r["method"])]]
 
 
 def by_method(rows, task):

@@ -558,3 +558,22 @@ def test_every_command_of_run_study_sh_is_a_valid_grid(tmp_path, capsys):
         args = [str(tmp_path) if prev == "--out" else a for prev, a in zip([None, *args], args)]
         capsys.readouterr()
         assert main(["experiment", *args, "--dry-run"]) == 0, (args, capsys.readouterr().err)
+
+
+def test_claims_leave_out_a_run_shorter_than_its_method_s_others(tmp_path):
+    """summary.csv keeps a row for a run still in progress (its ``updates`` say how far it got); the
+    claims compare finished runs, so a seed with fewer updates than the rest of its method is left
+    out (a fixed-h_D seed at update 1 once entered fig12's bottleneck cell as a third seed)."""
+    import csv
+
+    claims = _claims_script()
+    fields = ["experiment", "task", "method", "run_id", "updates"]
+    rows = [dict(experiment="fig12", task="Bottleneck", method="SPACE, fixed h_D", run_id=f"r{s}", updates=u)
+            for s, u in ((0, 300), (1, 300), (2, 1))]
+    rows.append(dict(experiment="fig12", task="Bottleneck", method="SPACE, dynamic h_D", run_id="d0", updates=40))
+    with open(tmp_path / "summary.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
+    kept = claims.load(tmp_path, "fig12")
+    assert sorted(r["run_id"] for r in kept) == ["d0", "r0", "r1"]
