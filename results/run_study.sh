@@ -10,15 +10,18 @@
 # complete figure), so that no core idles at the end of an experiment with an odd number of
 # runs. Each experiment goes through cpuslot (the machine's job queue, or scripts/cpuslot). With
 # SPACERL_SNAPSHOT=DIR the runs import spacerl from DIR (`git archive` of a commit), so that
-# edits in a working tree cannot change a grid half-way.
+# edits in a working tree cannot change a grid half-way (python -P: `python -m` would otherwise put
+# the working tree, the current directory, ahead of PYTHONPATH; stage which-spacerl prints which
+# spacerl the experiments import).
 #   bash results/run_study.sh [STAGE...]   (default: every stage, in order)
 set -uo pipefail
 cd "$(dirname "$0")/.."
 if [ -f .venv/bin/activate ]; then . .venv/bin/activate; fi
 export OMP_NUM_THREADS=1
-if [ -n "${SPACERL_SNAPSHOT:-}" ]; then export PYTHONPATH="$SPACERL_SNAPSHOT"; fi
+PY=python
+if [ -n "${SPACERL_SNAPSHOT:-}" ]; then export PYTHONPATH="$SPACERL_SNAPSHOT"; PY="python -P"; fi
 cpuslot() { if type -P cpuslot >/dev/null; then command cpuslot "$@"; else scripts/cpuslot "$@"; fi; }
-E="cpuslot python -m spacerl.cli experiment"
+E="cpuslot $PY -m spacerl.cli experiment"
 W="--workers 1 --budget study"
 # STUDY_ECHO=1: print each experiment's arguments instead of running it (one chain; the tests
 # check every command this way with --dry-run)
@@ -53,12 +56,13 @@ stage() {
     car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study; central CarRacing ;;
     # issue 28's selection (results/RESULTS.md: the protocol): stage 1, every candidate on the point tasks
     selection-points) $E candidates --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
+    which-spacerl) $PY -c 'import spacerl; print("spacerl from", spacerl.__file__)' ;;
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
 stages=("$@")
 if [ ${#stages[@]} -eq 0 ]; then stages=(point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing); fi
-known=" point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing selection-points "
+known=" point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing selection-points which-spacerl "
 for s in "${stages[@]}"; do
   if [[ "$known" != *" $s "* ]]; then echo "error: unknown stage $s; choose from:$known" >&2; exit 2; fi
 done

@@ -577,3 +577,21 @@ def test_claims_leave_out_a_run_shorter_than_its_method_s_others(tmp_path):
         w.writerows(rows)
     kept = claims.load(tmp_path, "fig12")
     assert sorted(r["run_id"] for r in kept) == ["d0", "r0", "r1"]
+
+
+def test_run_study_sh_imports_spacerl_from_its_snapshot(tmp_path):
+    """With SPACERL_SNAPSHOT=DIR the grid's experiments import spacerl from DIR, not from the working
+    tree the script runs in: ``python -m`` puts the current directory first on sys.path, ahead of
+    PYTHONPATH, so a snapshot given only as PYTHONPATH was silently ignored and edits to the working
+    tree reached a half-run grid."""
+    import os
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    (tmp_path / "spacerl").mkdir()
+    (tmp_path / "spacerl" / "__init__.py").write_text("")
+    done = subprocess.run(["bash", str(root / "results" / "run_study.sh"), "which-spacerl"], capture_output=True,
+                          text=True, env={**os.environ, "SPACERL_SNAPSHOT": str(tmp_path), "CHAINS": "1"}, timeout=60)
+    assert done.returncode == 0, done.stderr
+    assert f"spacerl from {tmp_path / 'spacerl' / '__init__.py'}" in done.stdout, done.stdout
