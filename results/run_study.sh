@@ -32,6 +32,11 @@ central() {
   $E fig10 --tasks "$1" --methods space,pcpo --seeds 3 $W --out results/study
   $E fig12 --tasks "$1" --seeds 3 $W --out results/study
 }
+# pick K TASKS [OPTIONS]: the K best of issue 28's candidates on TASKS by the pre-registered rule (echo: "paper")
+pick() {
+  if [ -n "${STUDY_ECHO:-}" ]; then echo paper; return; fi
+  $PY scripts/select_candidates.py results/study --keep "$1" --names --tasks "$2" "${@:3}"
+}
 stage() {
   case "$1" in
     # issue 26's evidence: the reference learners, TRPO (reward only) and PCPO, 3 seeds
@@ -54,15 +59,28 @@ stage() {
     grid) $E learning --tasks Grid --seeds 3 $W --out results/study; central Grid ;;
     ant) for task in AntGather AntCircle; do $E learning --tasks "$task" --seeds 3 $W --out results/study; central "$task"; done ;;
     car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study; central CarRacing ;;
-    # issue 28's selection (results/RESULTS.md: the protocol): stage 1, every candidate on the point tasks
+    # issue 28's selection (results/RESULTS.md: the protocol, fixed before its runs; scripts/select_candidates.py
+    # ranks by it). Stage 1: every candidate on the point tasks, seeds 0-2
     selection-points) $E candidates --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
+    # stage 2: stage 1's three best on ant circle, seeds 0-2, with PCPO there; ANT_SET=KEY=VALUE: the ants'
+    # labelled budget variant (issue 26: e.g. delta=0.01 if PCPO does not learn the ant at Table 1's delta)
+    selection-ant) keep=$(pick 3 PointCircle,PointGather) || return 2
+                   $E learning --tasks AntCircle --methods pcpo --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study
+                   $E candidates --tasks AntCircle --methods "$keep" --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study ;;
+    # the chosen configuration, unchanged, on the four held-out tasks, seeds 10-12 (used nowhere in the
+    # selection), against PCPO and the paper's SPACE on the same seeds
+    held-out) best=$(pick 1 PointCircle,PointGather,AntCircle ${ANT_SET:+--variant "AntCircle:$ANT_SET"}) || return 2
+              $E learning --tasks Grid,Bottleneck,CarRacing --methods pcpo --first-seed 10 --seeds 3 $W --out results/study
+              $E candidates --tasks Grid,Bottleneck,CarRacing --methods "paper,$best" --first-seed 10 --seeds 3 $W --out results/study
+              $E learning --tasks AntGather --methods pcpo --first-seed 10 --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study
+              $E candidates --tasks AntGather --methods "paper,$best" --first-seed 10 --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study ;;
     which-spacerl) $PY -c 'import spacerl; print("spacerl from", spacerl.__file__)' ;;
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
 stages=("$@")
 if [ ${#stages[@]} -eq 0 ]; then stages=(point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing); fi
-known=" point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing selection-points which-spacerl "
+known=" point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing selection-points selection-ant held-out which-spacerl "
 for s in "${stages[@]}"; do
   if [[ "$known" != *" $s "* ]]; then echo "error: unknown stage $s; choose from:$known" >&2; exit 2; fi
 done

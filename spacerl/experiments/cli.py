@@ -29,7 +29,8 @@ def add_experiment_parser(sub) -> None:
                    help="quick (per task, about an hour for one figure of 5 seeds on 2 cores: the README's "
                         "table) or paper (Table 1)")
     p.add_argument("--methods", metavar="ALGOS",
-                   help="comma-separated algorithms: run only the figure's methods of these (e.g. space,pcpo)")
+                   help="comma-separated algorithms, or methods' short names: run only the figure's methods of these "
+                        "(e.g. space,pcpo; candidates: paper,jd_growth+kl_cap)")
     p.add_argument("--set", action="append", default=[], type=cli_args.setting, metavar="KEY=VALUE",
                    help="a TrainConfig setting for every method alike (e.g. delta=0.01: a labelled variant of a "
                         "budget); it enters the runs' ids; not one the figure varies, nor task, algo, baseline, "

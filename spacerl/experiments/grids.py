@@ -56,6 +56,9 @@ class Method:
     algo: str
     baseline: str | None = None
     settings: dict = field(default_factory=dict)
+    #: a short name that ``--methods`` accepts beside the algorithm's (the candidates of issue 28:
+    #: paper, jd_growth+kl_cap, ...); not part of the run's id
+    name: str = ""
 
     def key(self) -> tuple:
         return (self.algo, self.baseline, tuple(sorted(self.settings.items())))
@@ -99,25 +102,28 @@ def _methods(name: str, task: str) -> list[Method]:
         preset = get_task(task).preset
         cap = {"max_divergence_kl": float(preset.delta)}
         own_sigma = {"baseline_log_std": float(preset.init_log_std)}
-        return [space] + _methods("options", task)[1:] + [
-            Method("SPACE, h_D rule cost_ratio (beyond the paper)", "space", base, {"hd_rule": "cost_ratio"}),
-            Method("SPACE, h_D rule jd_growth (beyond the paper)", "space", base, {"hd_rule": "jd_growth"}),
-            Method("SPACE, cost_ratio + KL ≤ δ (beyond the paper)", "space", base, {"hd_rule": "cost_ratio", **cap}),
-            Method("SPACE, jd_growth + KL ≤ δ (beyond the paper)", "space", base, {"hd_rule": "jd_growth", **cap}),
-            Method("SPACE, jd_growth + π_B's log std (beyond the paper)", "space", base,
-                   {"hd_rule": "jd_growth", **own_sigma}),
-            Method("SPACE, h_D rule geometric (beyond the paper)", "space", base, {"hd_rule": "geometric"}),
-            Method("SPACE, geometric + KL ≤ δ (beyond the paper)", "space", base, {"hd_rule": "geometric", **cap}),
+
+        def beyond(label: str, short: str, **settings) -> Method:
+            return Method(f"SPACE, {label} (beyond the paper)", "space", base, settings, short)
+
+        return _methods("options", task) + [
+            beyond("h_D rule cost_ratio", "cost_ratio", hd_rule="cost_ratio"),
+            beyond("h_D rule jd_growth", "jd_growth", hd_rule="jd_growth"),
+            beyond("cost_ratio + KL ≤ δ", "cost_ratio+kl_cap", hd_rule="cost_ratio", **cap),
+            beyond("jd_growth + KL ≤ δ", "jd_growth+kl_cap", hd_rule="jd_growth", **cap),
+            beyond("jd_growth + π_B's log std", "jd_growth+sigma", hd_rule="jd_growth", **own_sigma),
+            beyond("h_D rule geometric", "geometric", hd_rule="geometric"),
+            beyond("geometric + KL ≤ δ", "geometric+kl_cap", hd_rule="geometric", **cap),
         ]
     if name == "options":  # beyond the paper: what it leaves open about the baseline's σ and the step
         preset = get_task(task).preset
-        return [space,
+        return [Method(space.label, "space", base, {}, "paper"),
                 Method(f"SPACE, π_B's log std = {preset.init_log_std:g} (beyond the paper)", "space", base,
-                       {"baseline_log_std": float(preset.init_log_std)}),
+                       {"baseline_log_std": float(preset.init_log_std)}, "sigma"),
                 Method("SPACE, divergence of the means (beyond the paper)", "space", base,
-                       {"divergence": "mean_kl"}),
+                       {"divergence": "mean_kl"}, "mean_kl"),
                 Method(f"SPACE, projection KL ≤ δ = {preset.delta:g} (beyond the paper)", "space", base,
-                       {"max_divergence_kl": float(preset.delta)})]
+                       {"max_divergence_kl": float(preset.delta)}, "kl_cap")]
     raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS + BEYOND_PAPER)}")
 
 
@@ -199,12 +205,15 @@ def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updat
         n_updates = updates or n_updates
         batch = batch_size or batch
         methods = _methods(name, task)
-        if algos:
-            unknown = sorted(set(algos) - {m.algo for m in methods})
+        if algos:  # algorithm names, or the methods' own short names (the candidates')
+            known = {m.algo for m in methods} | {m.name for m in methods if m.name}
+            unknown = sorted(set(algos) - known)
             if unknown:
-                raise SpaceRLError(f"{name} has no method of algorithm {', '.join(unknown)}; its algorithms are "
-                                   f"{', '.join(dict.fromkeys(m.algo for m in methods))}")
-            methods = [m for m in methods if m.algo in algos]
+                names = [m.name for m in methods if m.name]
+                raise SpaceRLError(f"{name} has no method of algorithm or name {', '.join(unknown)}; its algorithms "
+                                   f"are {', '.join(dict.fromkeys(m.algo for m in methods))}"
+                                   + (f"; its methods' names {', '.join(names)}" if names else ""))
+            methods = [m for m in methods if m.algo in algos or m.name in algos]
         for method in methods:
             clash = sorted(set(settings or {}) & set(method.settings))
             if clash:
