@@ -126,12 +126,26 @@ def bench_equivalence(episodes: int, episode_steps: int, every: int, seed0: int 
             "worst_off16": offs.max()}
 
 
+def _step_own_copies(vec, heartbeat, seeds, steps: int, seed: int) -> float:
+    """In a worker: reset its copies and step them ``steps`` times with random actions (no message
+    per step); returns the seconds the steps took there."""
+    rng = np.random.default_rng(seed)
+    vec.reset(seeds)
+    t0 = time.perf_counter()
+    for t in range(steps):
+        if t % 50 == 0:
+            heartbeat()
+        vec.step(rng.uniform(-1, 1, (vec.num_envs, 3)))
+    return time.perf_counter() - t0
+
+
 def bench_vec(num_envs: int, steps: int, workers: int, seed: int = 0) -> dict:
     """Steps/s of ``num_envs`` copies as training steps them: Gymnasium's CarRacing-v3 alone (one
     copy, the reference), then ``make_vec_env("CarRacing", num_envs)`` in this process and in
-    ``workers`` worker processes — stepped with random actions, and sampling a batch of ``steps``
-    steps per copy with Table 1's CNN policy (the sampler; in the workers, each samples its own
-    copies' batch)."""
+    ``workers`` worker processes — stepped with random actions (in the workers both through a
+    message per step and by each worker stepping its own copies, resets included), and sampling a
+    batch of ``steps`` steps per copy with Table 1's CNN policy (the sampler; in the workers, each
+    samples its own copies' batch)."""
     import torch
 
     from spacerl.policies import policy_for_spaces
@@ -163,6 +177,13 @@ def bench_vec(num_envs: int, steps: int, workers: int, seed: int = 0) -> dict:
         for _ in range(steps):
             env.step(rng.uniform(-1, 1, (num_envs, 3)))
         out[f"{num_envs} copies, {where}, env.step (random actions)"] = num_envs * steps / (time.perf_counter() - t0)
+        if w:  # each worker steps its own copies: the environment's rate on the workers' cores, no messages
+            blocks = env.blocks
+            env.call_in_workers(_step_own_copies, [([int(i) for i in b], 10, seed + k) for k, b in enumerate(blocks)])
+            took = env.call_in_workers(_step_own_copies, [([int(i) for i in b], steps, seed + k)
+                                                          for k, b in enumerate(blocks)])
+            # the workers step side by side: the slowest one's stepping time (after its resets)
+            out[f"{num_envs} copies, {where}, each stepping its own (random actions)"] = num_envs * steps / max(took)
         sampler = Sampler(env, steps, in_workers=bool(w))
         t0 = time.perf_counter()
         sampler.collect(policy, batch_seeds(seed, 0, num_envs), batch_generator(seed, 0, 1))
