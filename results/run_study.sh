@@ -56,9 +56,12 @@ stage() {
     # issue 27: SPACE (pi_B^cost) against PCPO, dynamic against fixed h_D, seeds 0-2
     point-space) central PointCircle,PointGather ;;
     bottleneck) $E learning --tasks Bottleneck --seeds 3 $W --out results/study; central Bottleneck ;;
-    grid) $E learning --tasks Grid --seeds 3 $W --out results/study; central Grid ;;
+    # and issue 27's fig11 (SPACE guided by each shipped kind of baseline) where the three kinds ship
+    grid) $E learning --tasks Grid --seeds 3 $W --out results/study; central Grid
+          $E fig11 --tasks Grid --seeds 3 $W --out results/study ;;
     ant) for task in AntGather AntCircle; do $E learning --tasks "$task" --seeds 3 $W --out results/study; central "$task"; done ;;
-    car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study; central CarRacing ;;
+    car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study; central CarRacing
+                $E fig11 --tasks CarRacing --seeds 3 $W --out results/study ;;
     # issue 28's selection (results/RESULTS.md: the protocol, fixed before its runs; scripts/select_candidates.py
     # ranks by it). Stage 1: every candidate on the point tasks, seeds 0-2
     selection-points) $E candidates --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
