@@ -2,7 +2,10 @@
 # Make car-racing's baselines of the paper's three kinds (docs/specification.md §4; issue 26):
 # builtin:cost, builtin:reward and builtin:near, each learned offline, by the recipe of
 # builtin:demo (scripts/make_demo_baseline.sh: DDPG with a 0.4 behaviour-cloning term, 10,000
-# updates of batch 64, sigma 0.05), from 100 episodes of the scripted driver on the same tracks as
+# updates of batch 64), with sigma 0.05 on steer and gas and 0.01 on the brake (builtin:demo's
+# 0.05 there brakes on 2.3 % of steps around a brake of 0 -- about 22 per episode, four times h_C,
+# from the noise alone, so a driver that never brakes would not give a cost baseline; sigma is
+# read by neither loss, tests/test_demos.py), from 100 episodes of the scripted driver on the same tracks as
 # builtin:demo's (seeds 1000-1099), driven so that they differ in braking — car-racing's cost
 # is a step with the brake on:
 #   cost   never brakes (brake_margin 1e9): it slows for turns by lifting off the gas only;
@@ -43,7 +46,7 @@ print(f"{sys.argv[1]}: {s['steps']} steps; driver J_R {sum(e['return_discounted'
 PY
   fi
   TMP=$(mktemp -d)/CarRacing-$kind.safetensors
-  spacerl baseline from-demos "$DEMOS/$kind" --algo ddpg --updates "$UPDATES" --batch-size 64 --seed 0 --std 0.05 \
+  spacerl baseline from-demos "$DEMOS/$kind" --algo ddpg --updates "$UPDATES" --batch-size 64 --seed 0 --std 0.05,0.05,0.01 \
     --bc-weight 0.4 --eval-episodes "$EVAL" --no-progress --out "$TMP"
   spacerl baseline divergence "$TMP" --task CarRacing --write
   python - "$TMP" "$kind" "$driver" <<'PY'

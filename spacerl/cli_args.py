@@ -66,6 +66,17 @@ def number(text: str, non_negative: bool = False) -> float:
     return value
 
 
+def positive_numbers(text: str) -> float | list[float]:
+    """A positive number, or several separated by commas (``0.05,0.05,0.01``)."""
+    try:
+        values = [float(x) for x in text.split(",")]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected positive numbers separated by commas, got {text!r}") from None
+    if not all(math.isfinite(v) and v > 0 for v in values):
+        raise argparse.ArgumentTypeError(f"expected positive finite numbers, got {text!r}")
+    return values[0] if len(values) == 1 else values
+
+
 def non_negative(text: str) -> float:
     return number(text, non_negative=True)
 

@@ -205,6 +205,32 @@ def test_from_demos_writes_an_ordinary_policy_file(scripted, tmp_path, capsys, a
     env.close()
 
 
+@pytest.mark.parametrize("algo", ["bc", "ddpg"])
+def test_a_per_dimension_std_sets_pi_b_s_noise_and_nothing_of_its_training(scripted, tmp_path, capsys, algo):
+    """``--std 0.05,0.05,0.01`` (steer, gas, brake): the car-racing baselines' brake noise alone would
+    otherwise brake on 2.3 % of steps (σ 0.05 around a mean of 0 crosses the 0.1 snap). σ enters neither
+    loss, so the actor is the one a single --std trains."""
+    from spacerl.checkpoint import load_policy
+
+    outs = {}
+    for std in ("0.05", "0.05,0.05,0.01"):
+        outs[std] = tmp_path / f"{algo}-{std}.safetensors"
+        rc, _, err = run(capsys, "baseline", "from-demos", scripted, "--algo", algo, "--updates", "3",
+                         "--batch-size", "8", "--std", std, "--out", outs[std], "--no-progress")
+        assert rc == 0, err
+    one, one_info = load_policy(outs["0.05"])
+    per, per_info = load_policy(outs["0.05,0.05,0.01"])
+    assert torch.allclose(per.log_std.exp(), torch.tensor([0.05, 0.05, 0.01]))
+    assert per_info["std"] == [0.05, 0.05, 0.01] and "--std 0.05,0.05,0.01" in per_info["command"]
+    for (name, a), b in zip(one.state_dict().items(), per.state_dict().values()):
+        if name != "log_std":
+            assert torch.equal(a, b), name
+    for bad in ("0.05,0.01", "0.05,-1,0.1", "x"):
+        rc, _, err = run(capsys, "baseline", "from-demos", scripted, "--algo", algo, "--updates", "1",
+                         "--std", bad, "--out", tmp_path / "bad.safetensors", "--no-progress")
+        assert rc == 2 and err.startswith("error:") and "--std" in err and "Traceback" not in err, (bad, err)
+
+
 def test_behaviour_cloning_fits_a_recorded_mapping(tmp_path):
     """Dark frames were driven with (−1, 0, 0.2), bright ones with (+1, 1, 0): BC must learn which is which."""
     from spacerl.demos.offline import train_from_demos

@@ -3,7 +3,16 @@
 from __future__ import annotations
 
 from spacerl.cli.common import command_as_typed, counted, rounded
-from spacerl.cli_args import OneLineErrorParser, check_output, non_negative, non_negative_int, number, positive_int, seed, setting
+from spacerl.cli_args import (
+    OneLineErrorParser,
+    check_output,
+    non_negative,
+    non_negative_int,
+    positive_int,
+    positive_numbers,
+    seed,
+    setting,
+)
 from spacerl.errors import SpaceRLError
 
 
@@ -47,9 +56,10 @@ def add_parser(sub) -> None:
     b.add_argument("--out", required=True, help="policy file to write (.safetensors)")
     b.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     b.add_argument("--batch-size", type=positive_int, default=64, help="transitions per gradient step (default 64)")
-    b.add_argument("--std", type=number, default=0.05,
-                   help="standard deviation of the Gaussian π_B around the actor, every action dimension (default "
-                        "0.05: the brake snaps on above 0.1)")
+    b.add_argument("--std", type=positive_numbers, default=0.05,
+                   help="standard deviation of the Gaussian π_B around the actor: one for every action dimension, "
+                        "or steer,gas,brake (default 0.05; the brake snaps on above 0.1, so around a brake of 0 "
+                        "σ 0.05 brakes on 2.3 %% of steps and 0.01 on none)")
     b.add_argument("--bc-weight", type=non_negative, default=0.0,
                    help="ddpg: add this weight times the behaviour-cloning loss to the actor's (default 0, plain DDPG)")
     b.add_argument("--eval-episodes", type=non_negative_int, default=0,

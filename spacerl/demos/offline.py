@@ -68,19 +68,38 @@ def _box_penalty(mu: torch.Tensor, low: torch.Tensor, high: torch.Tensor) -> tor
     return ((mu - torch.maximum(torch.minimum(mu, high), low)) ** 2).sum(1).mean()
 
 
+def _actor(shape, std) -> GaussianCNNPolicy:
+    """The actor of π_B with its fixed standard deviation: one for every action dimension or one per
+    dimension (steer, gas, brake). Neither loss reads it, so the actor trains the same whatever it is."""
+    stds = [float(std)] * 3 if np.isscalar(std) else [float(x) for x in std]
+    actor = GaussianCNNPolicy(shape, 3, init_log_std=math.log(stds[0]))
+    with torch.no_grad():
+        actor.log_std.copy_(torch.log(torch.tensor(stds)))
+    actor.log_std.requires_grad_(False)
+    return actor
+
+
+def check_std(std) -> float | list[float]:
+    """``std`` as π_B's file records it: a positive number, or three (steer, gas, brake)."""
+    values = [std] if np.isscalar(std) else list(std)
+    if len(values) not in (1, 3) or not all(isinstance(v, (int, float)) and v > 0 and math.isfinite(v)
+                                            for v in values):
+        raise SpaceRLError(f"--std must be a positive number or three (steer, gas, brake), got {std}")
+    return float(values[0]) if np.isscalar(std) else [float(v) for v in values]
+
+
 def bc_loss(actor: GaussianCNNPolicy, obs: torch.Tensor, actions: torch.Tensor) -> torch.Tensor:
     return ((actor.features(obs) - actions) ** 2).sum(1).mean()
 
 
-def fit_bc(demos: Demos, updates: int, batch_size: int, seed: int, std: float, lr: float = 1e-3,
+def fit_bc(demos: Demos, updates: int, batch_size: int, seed: int, std, lr: float = 1e-3,
            progress: bool = True) -> tuple[GaussianCNNPolicy, dict]:
     """Behaviour cloning: the actor's mean regressed onto the recorded (steer, gas, brake)."""
     from tqdm import tqdm
 
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
-    actor = GaussianCNNPolicy(demos.obs.shape[1:], 3, init_log_std=math.log(std))
-    actor.log_std.requires_grad_(False)
+    actor = _actor(demos.obs.shape[1:], std)
     opt = torch.optim.Adam([p for p in actor.parameters() if p.requires_grad], lr=lr)
     values = torch.from_numpy(demos.action_values)
     probe = rng.choice(len(demos), size=min(len(demos), 2048), replace=False)
@@ -105,7 +124,7 @@ def fit_bc(demos: Demos, updates: int, batch_size: int, seed: int, std: float, l
     return actor, {"bc_loss_start": first, "bc_loss_end": end}
 
 
-def fit_ddpg(demos: Demos, updates: int, batch_size: int, seed: int, std: float, gamma: float,
+def fit_ddpg(demos: Demos, updates: int, batch_size: int, seed: int, std, gamma: float,
              actor_lr: float = 1e-4, q_lr: float = 1e-3, tau: float = 0.005, bc_weight: float = 0.0,
              progress: bool = True) -> tuple[GaussianCNNPolicy, dict]:
     """DDPG on the demonstrations' transitions (see the module's description)."""
@@ -118,8 +137,7 @@ def fit_ddpg(demos: Demos, updates: int, batch_size: int, seed: int, std: float,
     torch.manual_seed(seed)
     rng = np.random.default_rng(seed)
     shape = demos.obs.shape[1:]
-    actor = GaussianCNNPolicy(shape, 3, init_log_std=math.log(std))
-    actor.log_std.requires_grad_(False)
+    actor = _actor(shape, std)
     q = QNetwork(shape)
     actor_t, q_t = copy.deepcopy(actor), copy.deepcopy(q)
     for p in (*actor_t.parameters(), *q_t.parameters()):
@@ -176,7 +194,7 @@ def _agreement(actor: GaussianCNNPolicy, demos: Demos, rows) -> float:
     return float(np.mean([snap_index(m) == a for m, a in zip(mu, demos.action[rows])]))
 
 
-def train_from_demos(dirs, algo: str, updates: int, out, seed: int = 0, batch_size: int = 64, std: float = 0.05,
+def train_from_demos(dirs, algo: str, updates: int, out, seed: int = 0, batch_size: int = 64, std=0.05,
                      eval_episodes: int = 0, progress: bool = True, bc_weight: float = 0.0,
                      command: str | None = None, skip_damaged: bool = False) -> dict:
     """Learn π_B from the demonstration directories ``dirs`` and write it to ``out``; returns its info.
@@ -186,8 +204,7 @@ def train_from_demos(dirs, algo: str, updates: int, out, seed: int = 0, batch_si
 
     if algo not in ALGOS:
         raise SpaceRLError(f"unknown algorithm {algo!r} for demonstrations; choose ddpg or bc")
-    if not (std > 0 and math.isfinite(std)):
-        raise SpaceRLError(f"--std must be a positive number, got {std}")
+    std = check_std(std)
     dirs = [dirs] if isinstance(dirs, (str, Path)) else list(dirs)
     demos = load_demos(*dirs, skip_damaged=skip_damaged)
     task = demos.manifest["task"]
@@ -215,6 +232,7 @@ def train_from_demos(dirs, algo: str, updates: int, out, seed: int = 0, batch_si
                      "undiscounted_return_std": ev["return"][1], "eval_episodes": eval_episodes})
     info["command"] = command or (f"spacerl baseline from-demos {' '.join(shlex.quote(str(d)) for d in dirs)} "
                                   f"--algo {algo} --updates {updates} --batch-size {batch_size} --seed {seed} "
-                                  f"--std {std} --out {shlex.quote(str(out))}")
+                                  f"--std {std if np.isscalar(std) else ','.join(f'{v:g}' for v in std)} "
+                                  f"--out {shlex.quote(str(out))}")
     save_policy(out, actor, **info)
     return info
