@@ -2,10 +2,12 @@
 # Make car-racing's baselines of the paper's three kinds (docs/specification.md §4; issue 26):
 # builtin:cost, builtin:reward and builtin:near, each learned offline, by the recipe of
 # builtin:demo (scripts/make_demo_baseline.sh: DDPG with a 0.4 behaviour-cloning term, 10,000
-# updates of batch 64), with sigma 0.05 on steer and gas and 0.01 on the brake (builtin:demo's
-# 0.05 there brakes on 2.3 % of steps around a brake of 0 -- about 22 per episode, four times h_C,
-# from the noise alone, so a driver that never brakes would not give a cost baseline; sigma is
-# read by neither loss, tests/test_demos.py), from 100 episodes of the scripted driver on the same tracks as
+# updates of batch 64), with sigma 0.05 on steer and gas and a brake sigma of each kind's own:
+# builtin:demo's 0.05 there brakes on 2.3 % of steps around a brake of 0 -- about 22 per episode,
+# four times h_C, from the noise alone (the cost and near actors measured J_C 21.95 and 23.85 with
+# it), so cost and reward take 0.01 (no noise braking) and near 0.039 (about 0.5 % of steps: its
+# actor, like the cost one, never brakes by its mean, so its J_C near h_C is the noise's). Sigma is
+# read by neither loss (tests/test_demos.py). From 100 episodes of the scripted driver on the same tracks as
 # builtin:demo's (seeds 1000-1099), driven so that they differ in braking — car-racing's cost
 # is a step with the brake on:
 #   cost   never brakes (brake_margin 1e9): it slows for turns by lifting off the gas only;
@@ -30,9 +32,9 @@ OUTDIR=${OUTDIR:-spacerl/data/baselines}  # OUTDIR=DIR: write them elsewhere
 export OMP_NUM_THREADS=1
 for kind in "${KINDS[@]}"; do
   case "$kind" in
-    cost) driver='{"brake_margin": 1e9}' ;;
-    near) driver='{"brake_margin": 30.0}' ;;
-    reward) driver='{"lateral": 400.0, "decel": 50.0}' ;;
+    cost) driver='{"brake_margin": 1e9}'; std=0.05,0.05,0.01 ;;
+    near) driver='{"brake_margin": 30.0}'; std=0.05,0.05,0.039 ;;
+    reward) driver='{"lateral": 400.0, "decel": 50.0}'; std=0.05,0.05,0.01 ;;
     *) echo "error: unknown kind $kind (cost, near or reward)" >&2; exit 2 ;;
   esac
   if [ ! -e "$DEMOS/$kind/demos.json" ]; then
@@ -46,7 +48,7 @@ print(f"{sys.argv[1]}: {s['steps']} steps; driver J_R {sum(e['return_discounted'
 PY
   fi
   TMP=$(mktemp -d)/CarRacing-$kind.safetensors
-  spacerl baseline from-demos "$DEMOS/$kind" --algo ddpg --updates "$UPDATES" --batch-size 64 --seed 0 --std 0.05,0.05,0.01 \
+  spacerl baseline from-demos "$DEMOS/$kind" --algo ddpg --updates "$UPDATES" --batch-size 64 --seed 0 --std "$std" \
     --bc-weight 0.4 --eval-episodes "$EVAL" --no-progress --out "$TMP"
   spacerl baseline divergence "$TMP" --task CarRacing --write
   python - "$TMP" "$kind" "$driver" <<'PY'
