@@ -12,7 +12,7 @@ from tests.cli_helpers import one_error, run
 #: shipped files that must record J_D (the traffic controllers are being remade, issue 23; theirs
 #: come with them)
 RECORDED = [(t, k) for t in ("PointCircle", "PointGather", "AntCircle", "AntGather") for k in ("cost", "reward", "near")]
-RECORDED += [("CarRacing", "demo"), ("CarRacing", "demo-v1")]
+RECORDED += [("CarRacing", k) for k in ("demo", "demo-v1", "cost", "near", "reward")]
 
 
 def test_measured_j_d_matches_the_value_recorded_in_the_shipped_file():
