@@ -30,9 +30,11 @@ def test_bench_takes_the_tasks_own_baseline_by_default(capsys, monkeypatch):
 def test_a_builtin_kind_that_does_not_ship_names_the_ones_that_do(capsys, tmp_path):
     from tests.cli_helpers import one_error
 
-    rc, _, err = run(capsys, "train", "--task", "CarRacing", "--baseline", "builtin:cost", "--out", tmp_path / "r")
+    # (car-racing ships every kind since issue 26, so its builtin:cost no longer serves here: it trained)
+    rc, _, err = run(capsys, "train", "--task", "PointCircle", "--baseline", "builtin:demo", "--updates", "1",
+                     "--out", tmp_path / "r")
     line = one_error(rc, err)
-    assert "use --baseline builtin:demo" in line, line
+    assert "it ships for CarRacing" in line, line
 
 
 def test_the_progress_bar_shows_the_update_it_counts(capsys, tmp_path):
