@@ -20,6 +20,7 @@ from __future__ import annotations
 import argparse
 import json
 import time
+import warnings
 
 import numpy as np
 import torch
@@ -62,10 +63,13 @@ def report(path: str, window: int) -> str:
             for r in rows:
                 if r["fit"] == fit and lo <= r["update"] <= hi:
                     per.setdefault(r["stream"], []).append([r["ev_" + h] for h in HEADS] + [r["seconds"]])
-            with np.errstate(all="ignore"):
+            with warnings.catch_warnings():  # a head without variance (no cost in the batches) is NaN throughout
+                warnings.simplefilter("ignore", RuntimeWarning)
                 m = np.array([np.nanmean(np.array(v, float), axis=0) for v in per.values()])
-                mean, std = np.nanmean(m, axis=0), np.nanstd(m, axis=0, ddof=1)
-            cells = ["–" if np.isnan(a) else f"{a:.3f} ± {b:.3f}" for a, b in zip(mean[:3], std[:3])]
+                mean = np.nanmean(m, axis=0)
+                std = np.nanstd(m, axis=0, ddof=1) if len(m) > 1 else np.full(m.shape[1], np.nan)
+            cells = ["–" if np.isnan(a) else f"{a:.3f}" + ("" if np.isnan(b) else f" ± {b:.3f}")
+                     for a, b in zip(mean[:3], std[:3])]
             out.append(f"| {lo}–{hi} | {fit} | {len(m)} | " + " | ".join(cells) + f" | {mean[3]:.2f} |")
     return "\n".join(out)
 
