@@ -86,7 +86,7 @@ stage() {
   esac
 }
 stages=("$@")
-if [ ${#stages[@]} -eq 0 ]; then stages=(point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing); fi
+if [ ${#stages[@]} -eq 0 ]; then stages=(point-learning ant-probe pc-batch point-space bottleneck grid-probe grid ant car-racing); fi
 known=" point-learning ant-probe pc-batch point-space bottleneck grid-probe grid ant car-racing selection-points selection-ant held-out which-spacerl "
 for s in "${stages[@]}"; do
   if [[ "$known" != *" $s "* ]]; then echo "error: unknown stage $s; choose from:$known" >&2; exit 2; fi
