@@ -57,8 +57,8 @@ stage() {
     point-space) central PointCircle,PointGather ;;
     bottleneck) $E learning --tasks Bottleneck --seeds 3 $W --out results/study; central Bottleneck ;;
     # whether the grid learns at a larger delta (issue 26's rule for a task that does not learn at Table 1's:
-    # at delta = 1e-4 TRPO's J_R did not move in 200 updates, results/RESULTS.md): PCPO and TRPO, seed 0, at
-    # the CPO paper's 1e-2 as on the ant (run ids "-delta0.01-"), seeds 0-2 (seed 0 first answered it)
+    # at delta = 1e-4 TRPO's J_R moved 1.3 in 200 updates, results/RESULTS.md): PCPO and TRPO at the CPO
+    # paper's 1e-2 as on the ant (run ids "-delta0.01-"), seeds 0-2 (seed 0 first answered it)
     grid-probe) $E learning --tasks Grid --seeds 3 $W --set delta=0.01 --out results/study ;;
     # and issue 27's fig11 (SPACE guided by each shipped kind of baseline) where the three kinds ship
     grid) $E learning --tasks Grid --seeds 3 $W --out results/study; central Grid
