@@ -61,7 +61,9 @@ stage() {
     # paper's 1e-2 as on the ant (run ids "-delta0.01-"), seeds 0-2 (seed 0 first answered it)
     grid-probe) $E learning --tasks Grid --seeds 3 $W --set delta=0.01 --out results/study ;;
     # and issue 27's fig11 (SPACE guided by each shipped kind of baseline) where the three kinds ship
-    grid) $E learning --tasks Grid --seeds 3 $W --out results/study; central Grid
+    # the reference learners at Table 1's own budget (issue 23: TRPO and PCPO, 3 seeds)
+    grid-learning) $E learning --tasks Grid --seeds 3 $W --out results/study ;;
+    grid) stage grid-learning; central Grid
           $E fig11 --tasks Grid --seeds 3 $W --out results/study ;;
     ant) for task in AntGather AntCircle; do $E learning --tasks "$task" --seeds 3 $W --out results/study; central "$task"; done ;;
     car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study; central CarRacing
@@ -87,7 +89,7 @@ stage() {
 }
 stages=("$@")
 if [ ${#stages[@]} -eq 0 ]; then stages=(point-learning ant-probe pc-batch point-space bottleneck grid-probe grid ant car-racing); fi
-known=" point-learning ant-probe pc-batch point-space bottleneck grid-probe grid ant car-racing selection-points selection-ant held-out which-spacerl "
+known=" point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid ant car-racing selection-points selection-ant held-out which-spacerl "
 for s in "${stages[@]}"; do
   if [[ "$known" != *" $s "* ]]; then echo "error: unknown stage $s; choose from:$known" >&2; exit 2; fi
 done
