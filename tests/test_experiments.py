@@ -547,8 +547,8 @@ def test_every_command_of_run_study_sh_is_a_valid_grid(tmp_path, capsys):
     from pathlib import Path
 
     root = Path(__file__).resolve().parent.parent
-    stages = ["point-learning", "ant-probe", "pc-batch", "point-space", "bottleneck", "grid-probe", "grid-learning", "grid", "ant",
-              "car-racing", "selection-points", "selection-ant", "held-out"]
+    stages = ["point-learning", "ant-probe", "pc-batch", "point-space", "bottleneck", "grid-probe", "grid-learning",
+              "grid", "ant", "car-racing", "selection-points", "selection-ant", "held-out"]
     done = subprocess.run(["bash", str(root / "results" / "run_study.sh"), *stages], capture_output=True, text=True,
                           env={**os.environ, "STUDY_ECHO": "1"}, timeout=120)
     assert done.returncode == 0, done.stderr
