@@ -595,3 +595,17 @@ def test_run_study_sh_imports_spacerl_from_its_snapshot(tmp_path):
                           text=True, env={**os.environ, "SPACERL_SNAPSHOT": str(tmp_path), "CHAINS": "1"}, timeout=60)
     assert done.returncode == 0, done.stderr
     assert f"spacerl from {tmp_path / 'spacerl' / '__init__.py'}" in done.stdout, done.stdout
+
+
+def test_a_budget_variant_writes_its_own_figure(tmp_path):
+    """A grid run with --set (a labelled variant, e.g. a larger δ) writes ``<name>_<task>_<variant>.png``
+    beside the plain grid's ``<name>_<task>.png``, so that neither figure replaces the other (the
+    study's learning_Grid.png used to be whichever of the two commands ran last)."""
+    common = ["experiment", "learning", "--tasks", "PointCircle", "--methods", "pcpo", "--seeds", "1",
+              "--updates", "1", "--batch-size", "400", "--workers", "1", "--out", str(tmp_path)]
+    assert main(common) == 0
+    plain = tmp_path / "learning_PointCircle.png"
+    stamp = plain.stat().st_mtime_ns
+    assert main([*common, "--set", "delta=0.01"]) == 0
+    assert (tmp_path / "learning_PointCircle_delta0.01.png").is_file()
+    assert plain.stat().st_mtime_ns == stamp

@@ -75,7 +75,7 @@ def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, bud
         done = run_local(unique, out, workers=workers, desc=desc, retries=retries)
     if results is not None:
         results.extend(done)
-    return {n: write_outputs(n, specs, out, command) for n, specs in grids.items()}
+    return {n: write_outputs(n, specs, out, command, settings) for n, specs in grids.items()}
 
 
 #: TrainConfig fields a grid defines itself, which ``--set`` may not change

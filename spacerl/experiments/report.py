@@ -120,10 +120,18 @@ def _merge_commands(path: Path, name: str, command: str) -> str:
     return "\n".join(keep) + "\n"
 
 
-def write_outputs(name: str, specs: Sequence[RunSpec], out_dir: Path, command: str) -> list[Path]:
+def variant_tag(settings: dict | None) -> str:
+    """The file-name suffix of a budget variant (``--set``): ``{"delta": 0.01}`` → ``"_delta0.01"``,
+    the settings as the runs' ids spell them; ``""`` for the plain grid."""
+    return "".join(f"_{k}{v}".replace("/", "_") for k, v in sorted((settings or {}).items()))
+
+
+def write_outputs(name: str, specs: Sequence[RunSpec], out_dir: Path, command: str,
+                  settings: dict | None = None) -> list[Path]:
     """Into ``out_dir``: ``summary.csv`` (these runs' rows replace their earlier ones; the other
-    runs' stay), the figure per task as ``<name>_<task>.png`` (or ``table2.md``),
-    and the command in ``commands.txt``."""
+    runs' stay), the figure per task as ``<name>_<task>.png`` (or ``table2.md``; a budget variant's
+    ``settings`` add their :func:`variant_tag`, so the plain grid's figure stays), and the
+    command in ``commands.txt``."""
     out_dir.mkdir(parents=True, exist_ok=True)
     rows = summarise(specs, out_dir)
     merged = _merge_summary(out_dir / SUMMARY, rows)
@@ -139,11 +147,12 @@ def write_outputs(name: str, specs: Sequence[RunSpec], out_dir: Path, command: s
                 if s.task == task and (out_dir / RUNS / s.run_id / PROGRESS).is_file()}
         if not runs:
             continue
-        path = out_dir / f"{name}_{task}.png"
-        title = f"{name}: {task}"
+        tag = variant_tag(settings)
+        path = out_dir / f"{name}_{task}{tag}.png"
+        title = f"{name}: {task}" + "".join(f" [{k}={v}]" for k, v in sorted((settings or {}).items()))
         if name == "fig10":
             plot_reward_vs_cumulative_cost(runs, path, title=title)
-            curves = out_dir / f"{name}_{task}_curves.png"
+            curves = out_dir / f"{name}_{task}{tag}_curves.png"
             plot_learning_curves(runs, curves, title=title)
             written.append(curves)
         else:
