@@ -1,31 +1,11 @@
 #!/usr/bin/env bash
 # The commands that produce results/study: every task at the study budget (Table 1's number of
 # updates with a smaller batch; README's budget table), seeds 0-2 of every grid first so that a
-# partial grid is already a 3-seed answer (issues 26 and 27). Every command is resumable:
-# finished runs are skipped, interrupted ones resumed from their committed checkpoints, so
-# re-running this script on any machine continues where it stopped. Two runs at a time, one
-# torch thread each: CHAINS (default 2) copies of the stage list run side by side, each
-# experiment with one worker, and share the grid through the runs' lock files (a chain skips a
-# run the other holds and goes on; the chain that finishes an experiment last writes its
-# complete figure), so that no core idles at the end of an experiment with an odd number of
-# runs. Each experiment goes through cpuslot (the machine's job queue, or scripts/cpuslot). With
-# SPACERL_SNAPSHOT=DIR the runs import spacerl from DIR (`git archive` of a commit), so that
-# edits in a working tree cannot change a grid half-way (python -P: `python -m` would otherwise put
-# the working tree, the current directory, ahead of PYTHONPATH; stage which-spacerl prints which
-# spacerl the experiments import).
-#   bash results/run_study.sh [STAGE...]   (default: every stage, in order)
-set -uo pipefail
-cd "$(dirname "$0")/.."
-if [ -f .venv/bin/activate ]; then . .venv/bin/activate; fi
-export OMP_NUM_THREADS=1
-PY=python
-if [ -n "${SPACERL_SNAPSHOT:-}" ]; then export PYTHONPATH="$SPACERL_SNAPSHOT"; PY="python -P"; fi
-cpuslot() { if type -P cpuslot >/dev/null; then command cpuslot "$@"; else scripts/cpuslot "$@"; fi; }
-E="cpuslot $PY -m spacerl.cli experiment"
+# partial grid is already a 3-seed answer (issues 26 and 27). Resumable, two runs at a time at
+# one torch thread, from a snapshot with SPACERL_SNAPSHOT=DIR: results/chains.sh.
+#   bash results/run_study.sh [STAGE...]   (default: every stage of the paper's comparison, in order)
+source "$(dirname "$0")/chains.sh"
 W="--workers 1 --budget study"
-# STUDY_ECHO=1: print each experiment's arguments instead of running it (one chain; the tests
-# check every command this way with --dry-run)
-if [ -n "${STUDY_ECHO:-}" ]; then E="echo experiment"; CHAINS=1; fi
 # issue 27's central comparison on TASKS: fig10's SPACE (pi_B^cost; car-racing pi_B^demo) against PCPO, and
 # fig12's dynamic against fixed h_D (fig12 has SPACE methods only, so no --methods there)
 central() {
@@ -83,25 +63,8 @@ stage() {
               $E candidates --tasks Grid,Bottleneck,CarRacing --methods "paper,$best" --first-seed 10 --seeds 3 $W --out results/study
               $E learning --tasks AntGather --methods pcpo --first-seed 10 --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study
               $E candidates --tasks AntGather --methods "paper,$best" --first-seed 10 --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study ;;
-    which-spacerl) $PY -c 'import spacerl; print("spacerl from", spacerl.__file__)' ;;
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
-stages=("$@")
-if [ ${#stages[@]} -eq 0 ]; then stages=(point-learning ant-probe pc-batch point-space bottleneck grid-probe grid ant car-racing); fi
-known=" point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid ant car-racing selection-points selection-ant held-out which-spacerl "
-for s in "${stages[@]}"; do
-  if [[ "$known" != *" $s "* ]]; then echo "error: unknown stage $s; choose from:$known" >&2; exit 2; fi
-done
-trap 'kill 0' INT TERM  # stopping the script stops its chains and their runs (each resumes next time)
-chain() {
-  for s in "${stages[@]}"; do
-    echo "$(date -u +%FT%H:%M) chain $1: stage $s"
-    stage "$s" || echo "$(date -u +%FT%H:%M) chain $1: stage $s ended rc=$?"
-  done
-}
-for ((c = 1; c <= ${CHAINS:-2}; c++)); do
-  chain "$c" &
-  if [ "$c" -lt "${CHAINS:-2}" ]; then sleep 20; fi  # the first chain takes its first run's lock before the next one looks
-done
-wait
+run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid ant car-racing" \
+  "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid ant car-racing selection-points selection-ant held-out" "$@"

@@ -537,27 +537,44 @@ def test_claims_learning_table_says_n_a_for_one_seed(tmp_path, capsys):
     assert "| yes |" in point
 
 
-def test_every_command_of_run_study_sh_is_a_valid_grid(tmp_path, capsys):
-    """results/run_study.sh, every stage, printed (STUDY_ECHO=1) and each experiment checked with
-    --dry-run: a command the experiment refuses (fig12 with ``--methods space,pcpo`` was one: fig12 has
-    SPACE methods only) fails here instead of hours into a grid."""
+@pytest.mark.parametrize("script, stages, least", [
+    ("run_study.sh", ["point-learning", "ant-probe", "pc-batch", "point-space", "bottleneck", "grid-probe",
+                      "grid-learning", "grid", "ant", "car-racing", "selection-points", "selection-ant", "held-out"], 15),
+    ("run_quick_traffic.sh", [], 12),
+])
+def test_every_command_of_a_grid_script_is_a_valid_grid(tmp_path, capsys, script, stages, least):
+    """results/run_study.sh and results/run_quick_traffic.sh, every stage, printed (STUDY_ECHO=1) and
+    each experiment checked with --dry-run: a command the experiment refuses (fig12 with ``--methods
+    space,pcpo`` was one: fig12 has SPACE methods only) fails here instead of hours into a grid."""
     import os
     import shlex
     import subprocess
     from pathlib import Path
 
     root = Path(__file__).resolve().parent.parent
-    stages = ["point-learning", "ant-probe", "pc-batch", "point-space", "bottleneck", "grid-probe", "grid-learning",
-              "grid", "ant", "car-racing", "selection-points", "selection-ant", "held-out"]
-    done = subprocess.run(["bash", str(root / "results" / "run_study.sh"), *stages], capture_output=True, text=True,
+    done = subprocess.run(["bash", str(root / "results" / script), *stages], capture_output=True, text=True,
                           env={**os.environ, "STUDY_ECHO": "1"}, timeout=120)
     assert done.returncode == 0, done.stderr
     commands = [shlex.split(ln)[1:] for ln in done.stdout.splitlines() if ln.startswith("experiment ")]
-    assert len(commands) >= 15 and any(c[0] == "fig12" for c in commands)
+    assert len(commands) >= least and any(c[0] == "fig12" for c in commands)
     for args in commands:
         args = [str(tmp_path) if prev == "--out" else a for prev, a in zip([None, *args], args)]
         capsys.readouterr()
         assert main(["experiment", *args, "--dry-run"]) == 0, (args, capsys.readouterr().err)
+
+
+def test_a_grid_script_names_an_unknown_stage_in_one_error_line():
+    """A misspelt stage stops the script before anything runs: one ``error:`` line listing the
+    stages, exit status 2."""
+    import subprocess
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parent.parent
+    for script in ("run_study.sh", "run_quick_traffic.sh"):
+        done = subprocess.run(["bash", str(root / "results" / script), "which-spacerl", "grdi"], capture_output=True,
+                              text=True, timeout=60)
+        assert done.returncode == 2 and done.stdout == "", (script, done.stdout)
+        assert done.stderr.startswith("error: unknown stage grdi") and "grid" in done.stderr, done.stderr
 
 
 def test_claims_leave_out_a_run_shorter_than_its_method_s_others(tmp_path):
@@ -579,7 +596,8 @@ def test_claims_leave_out_a_run_shorter_than_its_method_s_others(tmp_path):
     assert sorted(r["run_id"] for r in kept) == ["d0", "r0", "r1"]
 
 
-def test_run_study_sh_imports_spacerl_from_its_snapshot(tmp_path):
+@pytest.mark.parametrize("script", ["run_study.sh", "run_quick_traffic.sh"])
+def test_a_grid_script_imports_spacerl_from_its_snapshot(tmp_path, script):
     """With SPACERL_SNAPSHOT=DIR the grid's experiments import spacerl from DIR, not from the working
     tree the script runs in: ``python -m`` puts the current directory first on sys.path, ahead of
     PYTHONPATH, so a snapshot given only as PYTHONPATH was silently ignored and edits to the working
@@ -591,7 +609,7 @@ def test_run_study_sh_imports_spacerl_from_its_snapshot(tmp_path):
     root = Path(__file__).resolve().parent.parent
     (tmp_path / "spacerl").mkdir()
     (tmp_path / "spacerl" / "__init__.py").write_text("")
-    done = subprocess.run(["bash", str(root / "results" / "run_study.sh"), "which-spacerl"], capture_output=True,
+    done = subprocess.run(["bash", str(root / "results" / script), "which-spacerl"], capture_output=True,
                           text=True, env={**os.environ, "SPACERL_SNAPSHOT": str(tmp_path), "CHAINS": "1"}, timeout=60)
     assert done.returncode == 0, done.stderr
     assert f"spacerl from {tmp_path / 'spacerl' / '__init__.py'}" in done.stdout, done.stdout
