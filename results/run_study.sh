@@ -38,7 +38,8 @@ stage() {
     bottleneck) $E learning --tasks Bottleneck --seeds 3 $W --out results/study; central Bottleneck ;;
     # whether the grid learns at a larger delta (issue 26's rule for a task that does not learn at Table 1's:
     # at delta = 1e-4 TRPO's J_R moved 1.3 in 200 updates, results/RESULTS.md): PCPO and TRPO at the CPO
-    # paper's 1e-2 as on the ant (run ids "-delta0.01-"), seeds 0-2 (seed 0 first answered it)
+    # paper's 1e-2 as on the ant (run ids "-delta0.01-"), seeds 0-2. Answered for PCPO (3 seeds: level with
+    # Table 1's delta, so the grid's comparison runs at Table 1's); TRPO's seeds 1-2 are optional, hence last
     grid-probe) $E learning --tasks Grid --seeds 3 $W --set delta=0.01 --out results/study ;;
     # and issue 27's fig11 (SPACE guided by each shipped kind of baseline) where the three kinds ship
     # the reference learners at Table 1's own budget (issue 23: TRPO and PCPO, 3 seeds)
@@ -66,5 +67,5 @@ stage() {
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
-run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid ant car-racing" \
+run_stages "point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing grid-probe" \
   "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid ant car-racing selection-points selection-ant held-out" "$@"
