@@ -44,8 +44,9 @@ stage() {
     # and issue 27's fig11 (SPACE guided by each shipped kind of baseline) where the three kinds ship
     # the reference learners at Table 1's own budget (issue 23: TRPO and PCPO, 3 seeds)
     grid-learning) $E learning --tasks Grid --seeds 3 $W --out results/study ;;
-    grid) stage grid-learning; central Grid
-          $E fig11 --tasks Grid --seeds 3 $W --out results/study ;;
+    grid-central) stage grid-learning; central Grid ;;
+    grid-fig11) $E fig11 --tasks Grid --seeds 3 $W --out results/study ;;
+    grid) stage grid-central; stage grid-fig11 ;;
     ant) for task in AntGather AntCircle; do $E learning --tasks "$task" --seeds 3 $W --out results/study; central "$task"; done ;;
     car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study; central CarRacing
                 $E fig11 --tasks CarRacing --seeds 3 $W --out results/study ;;
@@ -68,4 +69,4 @@ stage() {
   esac
 }
 run_stages "point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing grid-probe" \
-  "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid ant car-racing selection-points selection-ant held-out" "$@"
+  "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant car-racing selection-points selection-ant held-out" "$@"
