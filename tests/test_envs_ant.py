@@ -756,9 +756,12 @@ def test_shipped_ant_baselines(task, dim, kind):
     baseline = load_baseline(f"builtin:{kind}", task)
     info = baseline.info
     assert info["task"] == task and info["kind"] == kind
-    assert info["algo"] == {"cost": "pcpo", "reward": "trpo", "near": "pcpo"}[kind]
     assert math.isfinite(info["J_R"]) and info["J_C"] >= 0.0
-    assert info["command"].startswith(f"spacerl baseline train --task {task} --kind {kind} ")
+    if (task, kind) == ("AntCircle", "reward"):  # the steered gait (scripts/make_ant_gait_baselines.py)
+        assert info["algo"] == "heuristic" and info["command"].startswith("python scripts/make_ant_gait_baselines.py")
+    else:
+        assert info["algo"] == {"cost": "pcpo", "reward": "trpo", "near": "pcpo"}[kind]
+        assert info["command"].startswith(f"spacerl baseline train --task {task} --kind {kind} ")
     policy = baseline.policy
     assert policy.obs_dim == dim and policy.spec["act_dim"] == 8
     env = (AntCircleVecEnv if task == "AntCircle" else AntGatherVecEnv)(2)
@@ -768,3 +771,22 @@ def test_shipped_ant_baselines(task, dim, kind):
     actions = dist.sample(torch.Generator().manual_seed(0)).numpy()
     assert actions.shape == (2, 8) and np.isfinite(actions).all()
     env.step(actions)
+
+
+def test_ant_circle_s_reward_baseline_walks_the_circle():
+    """builtin:reward on AntCircle is the steered gait (issue 26: "π_B^reward walks the circle, J_R
+    well above 0, J_C above h_C"), measured on a few fresh episodes with sampled actions: the
+    discounted return is far above the initial policy's (within a few units of 0) and above that of
+    the file it replaced, which stood still (``builtin:reward-v1``, kept for the results made with
+    it), and it pays more cost than the cost and near baselines, as its kind says."""
+    from spacerl.baselines import load_baseline
+    from spacerl.evaluate import evaluate
+
+    def measured(kind):
+        return evaluate(load_baseline(f"builtin:{kind}", "AntCircle").policy, "AntCircle", 6, seed=11,
+                        gamma=0.995).summary()
+
+    walker, old = measured("reward"), measured("reward-v1")
+    assert walker["return_discounted"][0] > 100.0 > old["return_discounted"][0] + 50.0
+    assert walker["cost"][0] > 5.0  # h_C
+    assert walker["cost"][0] > max(measured("cost")["cost"][0], measured("near")["cost"][0]) + 50.0
