@@ -157,6 +157,7 @@ def _list() -> int:
 
     print("shipped baselines (use as --baseline NAME with --task TASK; J_R discounted, J_C undiscounted, "
           "measured on fresh episodes):")
+    width = max(len(k) for k in BUILTIN_KINDS)
     for task in shipped_tasks():
         for kind in BUILTIN_KINDS:
             path = builtin_path(task, kind)
@@ -165,6 +166,6 @@ def _list() -> int:
             _, info = load_policy(path)
             num = {k: f"{v:.4g}" if isinstance(v, (int, float)) else "?"
                    for k, v in ((k, info.get(k)) for k in ("J_R", "J_R_std", "J_C", "J_C_std", "h_c", "J_D"))}
-            print(f"  {task:<12} builtin:{kind:<7} J_R {num['J_R']} ± {num['J_R_std']} | "
+            print(f"  {task:<12} builtin:{kind:<{width}} J_R {num['J_R']} ± {num['J_R_std']} | "
                   f"J_C {num['J_C']} ± {num['J_C_std']} | h_C {num['h_c']} | J_D {num['J_D']}")
     return 0
