@@ -757,8 +757,9 @@ def test_shipped_ant_baselines(task, dim, kind):
     info = baseline.info
     assert info["task"] == task and info["kind"] == kind
     assert math.isfinite(info["J_R"]) and info["J_C"] >= 0.0
-    if (task, kind) == ("AntCircle", "reward"):  # the steered gait (scripts/make_ant_gait_baselines.py)
-        assert info["algo"] == "heuristic" and info["command"].startswith("python scripts/make_ant_gait_baselines.py")
+    if task == "AntCircle":  # the steered gait (scripts/make_ant_gait_baselines.py)
+        assert info["algo"] == "heuristic"
+        assert info["command"].startswith(f"python scripts/make_ant_gait_baselines.py --kinds {kind} ")
     else:
         assert info["algo"] == {"cost": "pcpo", "reward": "trpo", "near": "pcpo"}[kind]
         assert info["command"].startswith(f"spacerl baseline train --task {task} --kind {kind} ")
@@ -773,20 +774,31 @@ def test_shipped_ant_baselines(task, dim, kind):
     env.step(actions)
 
 
-def test_ant_circle_s_reward_baseline_walks_the_circle():
-    """builtin:reward on AntCircle is the steered gait (issue 26: "π_B^reward walks the circle, J_R
-    well above 0, J_C above h_C"), measured on a few fresh episodes with sampled actions: the
-    discounted return is far above the initial policy's (within a few units of 0) and above that of
-    the file it replaced, which stood still (``builtin:reward-v1``, kept for the results made with
-    it), and it pays more cost than the cost and near baselines, as its kind says."""
+def test_ant_circle_s_baselines_are_of_their_kinds():
+    """AntCircle's shipped baselines (the steered gait, issue 26), measured on fresh episodes with
+    sampled actions: the reward baseline walks the circle ("J_R well above 0, J_C above h_C"),
+    far above the initial policy's return (within a few units of 0) and above the file it
+    replaced, which stood still (``builtin:reward-v1``, kept for the results made with it); the
+    cost baseline stays inside |x| ≤ 1 on every episode here and still earns a positive return
+    (the top of the circle); the near one earns more than the cost one, below the reward one.
+    J_C's order is the recorded one (cost 1.1 < near 6.7 < reward 405 on 200 episodes); on a few
+    episodes the near one's is mostly 0 (it pays in a tenth of them), so only cost < reward is
+    measured here."""
     from spacerl.baselines import load_baseline
     from spacerl.evaluate import evaluate
 
-    def measured(kind):
-        return evaluate(load_baseline(f"builtin:{kind}", "AntCircle").policy, "AntCircle", 6, seed=11,
-                        gamma=0.995).summary()
+    def measured(kind, episodes=6):
+        policy = load_baseline(f"builtin:{kind}", "AntCircle").policy
+        return evaluate(policy, "AntCircle", episodes, seed=11, gamma=0.995).summary()
 
-    walker, old = measured("reward"), measured("reward-v1")
-    assert walker["return_discounted"][0] > 100.0 > old["return_discounted"][0] + 50.0
-    assert walker["cost"][0] > 5.0  # h_C
-    assert walker["cost"][0] > max(measured("cost")["cost"][0], measured("near")["cost"][0]) + 50.0
+    reward, old, cost, near = measured("reward"), measured("reward-v1"), measured("cost", 16), measured("near", 16)
+    assert reward["return_discounted"][0] > 100.0 > old["return_discounted"][0] + 50.0
+    assert reward["cost"][0] > 5.0 + cost["cost"][0] + 50.0  # h_C = 5
+    assert cost["cost"][0] <= 2.5 and cost["return_discounted"][0] > 0.0
+    assert cost["length"][0] == 500.0  # no episode ends in a fall
+    assert cost["return_discounted"][0] < near["return_discounted"][0] < reward["return_discounted"][0]
+    for kind in ("cost", "reward", "near"):
+        info = load_baseline(f"builtin:{kind}", "AntCircle").info
+        assert info["J_D"] > 0.0 and info["fell"] <= 10, (kind, info)
+    infos = {k: load_baseline(f"builtin:{k}", "AntCircle").info for k in ("cost", "near", "reward")}
+    assert infos["cost"]["J_C"] < infos["near"]["J_C"] < infos["reward"]["J_C"]
