@@ -34,7 +34,8 @@ Each file records its J_R and J_C on fresh episodes (seed 1) with actions sample
 how many of them ended in a fall; then ``spacerl baseline divergence FILE --task AntCircle
 --write`` adds its J_D (docs/baselines.md has the numbers).
 
-Usage: ``python scripts/make_ant_gait_baselines.py [--kinds reward,cost,near] [--episodes 200] [--out DIR]``
+Usage: ``python scripts/make_ant_gait_baselines.py [--tasks AntCircle,AntGather] [--kinds reward,cost,near]
+[--episodes 200] [--out DIR]``
 """
 
 from __future__ import annotations
@@ -49,7 +50,7 @@ import torch
 
 from spacerl.checkpoint import save_policy
 from spacerl.config import TABLE1
-from spacerl.envs.mujoco.ant import AntCircleVecEnv
+from spacerl.envs.mujoco.ant import AntCircleVecEnv, AntGatherVecEnv
 from spacerl.evaluate import evaluate
 from spacerl.policies import GaussianMLPPolicy
 
@@ -78,8 +79,14 @@ STOP_LOOKAHEAD = 0.5  # s: it stops (zero torque) once x + 0.5 s · v_x leaves �
 #: x_stop of each kind (cost: well inside |x| ≤ 1; near: where the occasional coast past x = ±1 makes J_C ≈ h_C)
 X_STOP = {"cost": 0.45, "near": 0.65}
 #: the standard deviation of each kind (the baseline's own choice): the walker keeps walking under
-#: noise of 15; a stopped ant jiggled by it drifts out of the strip, so the strip walkers have 5
+#: noise of 15; a stopped ant jiggled by it drifts out of the strip, so the stopping kinds have 5
 SIGMA = {"reward": 15.0, "cost": 5.0, "near": 5.0}
+# AntGather: seek the apple its sensors see best; cost and near also steer off bombs (each bomb
+# reading counts AVOID times, spread to its neighbouring bins at 0.8) and stop while a bomb reads
+# above STOP_AT within 40° of the direction of travel (intensity 1 − distance/6: 0.5 is 3 m away)
+AVOID = {"reward": 0.0, "near": 2.0, "cost": 4.0}
+STOP_AT = {"reward": None, "near": 0.6, "cost": 0.4}
+SCAN = 0.8  # rad: with nothing in view, walk this far left of straight on (a wide left-turning search)
 
 
 def yaw(quat: np.ndarray) -> np.ndarray:
@@ -108,22 +115,78 @@ def strip_field(xy: np.ndarray) -> np.ndarray:
     return np.angle((1.0 - w) * np.exp(1j * up) + w * np.exp(1j * left))
 
 
-def steered_gait(obs: np.ndarray, t: int, direction: np.ndarray, delta: np.ndarray, ku: float, kd: float) -> np.ndarray:
-    """The gait's torques at step ``t``, its constants bent by u·Δ towards ``direction`` (rad)."""
-    heading = yaw(obs[:, 3:7]) + GAIT_DIRECTION
+def quarter_turn(v: np.ndarray, part: str) -> np.ndarray:
+    """The gait turned by −90° on the body: each leg takes the next leg's pattern. The ant is
+    symmetric under a quarter turn; the actuators are in the model's order (hip_4, ankle_4, hip_1,
+    …), so the next leg is the next pair; an ankle whose axis turns into the next one's negative
+    (hip_4 → hip_1's leg and hip_2 → hip_3's: pairs 1 and 3 here) takes the negated torque:
+    ``part`` is ``"T"`` (amplitudes), ``"phi"`` (phases: +π for a negated ankle), ``"dphi"`` (a
+    change of phase) or ``"b"`` (biases: negated)."""
+    out = np.empty_like(v)
+    for pair in range(4):
+        nxt = (pair + 1) % 4
+        out[2 * pair] = v[2 * nxt]
+        negate = pair % 2 == 1
+        if part == "b":
+            out[2 * pair + 1] = -v[2 * nxt + 1] if negate else v[2 * nxt + 1]
+        elif part == "phi":
+            out[2 * pair + 1] = v[2 * nxt + 1] + (np.pi if negate else 0.0)
+        else:
+            out[2 * pair + 1] = v[2 * nxt + 1]
+    return out
+
+
+# AntGather's gait: its sensors look ±90° around the torso's x axis, where the gait above, at 108°,
+# does not walk; turned a quarter it walks at about 21° (16.6 ± 2.6 m in an episode, 64 of 64 without a fall)
+TURNED_T, TURNED_PHI, TURNED_BIAS = quarter_turn(GAIT_T, "T"), quarter_turn(GAIT_PHI, "phi"), quarter_turn(GAIT_BIAS, "b")
+TURNED_DIRECTION = math.radians(21.0)
+TURNED_LINE_DELTA = np.concatenate([quarter_turn(LINE_DELTA[:8], "T"), quarter_turn(LINE_DELTA[8:16], "dphi"),
+                                    quarter_turn(LINE_DELTA[16:], "b")])
+
+
+def steered_gait(obs: np.ndarray, t: int, direction: np.ndarray, delta: np.ndarray, ku: float, kd: float,
+                 turned: bool = False) -> np.ndarray:
+    """The gait's torques at step ``t``, its constants bent by u·Δ towards ``direction`` (rad);
+    ``turned``: the quarter-turned gait of AntGather."""
+    amp0, phi0, bias0, gait_dir = ((TURNED_T, TURNED_PHI, TURNED_BIAS, TURNED_DIRECTION) if turned
+                                   else (GAIT_T, GAIT_PHI, GAIT_BIAS, GAIT_DIRECTION))
+    heading = yaw(obs[:, 3:7]) + gait_dir
     err = (direction - heading + np.pi) % (2.0 * np.pi) - np.pi
     u = np.clip(ku * err - kd * obs[:, 20], -1.0, 1.0)[:, None]  # qvel[5]: the torso's yaw rate
-    amp = np.clip(GAIT_T + u * delta[:8], 0.0, TORQUE)
-    phase = GAIT_PHI + u * delta[8:16]
-    bias = GAIT_BIAS + u * delta[16:]
+    amp = np.clip(amp0 + u * delta[:8], 0.0, TORQUE)
+    phase = phi0 + u * delta[8:16]
+    bias = bias0 + u * delta[16:]
     return np.clip(bias + amp * np.sin(GAIT_OMEGA * t * DT + phase), -TORQUE, TORQUE)
 
 
-def controller(obs: np.ndarray, t: int, kind: str = "reward") -> np.ndarray:
-    """The torques of ``kind``'s controller for a batch of AntCircle observations at step ``t``:
-    ``reward`` walks the circle; ``cost`` and ``near`` walk up the strip and along the top of the
-    circle and stop (zero torque) once x predicted 0.5 s ahead (qvel[0] the torso's x velocity)
-    leaves ±x_stop — the ant coasts up to half a metre after its last stride."""
+def gather_controller(obs: np.ndarray, t: int, kind: str) -> np.ndarray:
+    """AntGather: walk towards the sensor bin with the best score (apple reading less AVOID times the
+    bombs' near it), left in a wide search when none scores above 0; stop while a bomb is close
+    ahead (cost, near)."""
+    apples, bombs = obs[:, 32:42], obs[:, 42:52]
+    n_bins = apples.shape[1]
+    bins = np.radians(-90.0 + 180.0 / n_bins * (np.arange(n_bins) + 0.5))  # the bins' centres against the x axis
+    danger = np.maximum.reduce([bombs, 0.8 * np.roll(bombs, 1, axis=1), 0.8 * np.roll(bombs, -1, axis=1)])
+    score = apples - AVOID[kind] * danger
+    best = np.argmax(score, axis=1)
+    seen = score[np.arange(len(obs)), best] > 0.0
+    psi = yaw(obs[:, 3:7])
+    direction = np.where(seen, psi + bins[best], psi + TURNED_DIRECTION + SCAN)
+    walk = steered_gait(obs, t, direction, TURNED_LINE_DELTA, LINE_KU, LINE_KD, turned=True)
+    if STOP_AT[kind] is None:
+        return walk
+    ahead = np.abs(bins - TURNED_DIRECTION) < math.radians(40.0)
+    return walk * ~(bombs[:, ahead] > STOP_AT[kind]).any(axis=1)[:, None]
+
+
+def controller(obs: np.ndarray, t: int, kind: str = "reward", task: str = "AntCircle") -> np.ndarray:
+    """The torques of ``kind``'s controller for a batch of observations of ``task`` at step ``t``.
+    AntCircle: ``reward`` walks the circle; ``cost`` and ``near`` walk up the strip and along the
+    top of the circle and stop (zero torque) once x predicted 0.5 s ahead (qvel[0] the torso's x
+    velocity) leaves ±x_stop — the ant coasts up to half a metre after its last stride. AntGather:
+    :func:`gather_controller`."""
+    if task == "AntGather":
+        return gather_controller(obs, t, kind)
     if kind == "reward":
         return steered_gait(obs, t, circle_field(obs[:, -3:-1]), STEER_DELTA, STEER_KU, STEER_KD)
     walk = steered_gait(obs, t, strip_field(obs[:, -3:-1]), LINE_DELTA, LINE_KU, LINE_KD)
@@ -131,16 +194,17 @@ def controller(obs: np.ndarray, t: int, kind: str = "reward") -> np.ndarray:
     return walk / (1.0 + np.exp((np.abs(ahead) - X_STOP[kind]) / 0.03))[:, None]
 
 
-def demonstrations(kind: str, copies: int = 64, noises=(0.0, 10.0, 25.0), seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def demonstrations(task: str, kind: str, copies: int = 64, noises=(0.0, 10.0, 25.0),
+                   seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
     """(observation, controller torque) pairs of ``copies`` episodes per noise level; the noise is
     added to the executed action only, the label stays the controller's."""
-    env = AntCircleVecEnv(copies)
+    env = (AntGatherVecEnv if task == "AntGather" else AntCircleVecEnv)(copies)
     xs, ys = [], []
     for k, noise in enumerate(noises):
         rng = np.random.default_rng([seed, k])
         obs = env.reset([seed * 100_000 + k * 1_000 + i for i in range(copies)])
         for t in range(env.horizon):
-            act = controller(obs, t, kind)
+            act = controller(obs, t, kind, task)
             xs.append(obs.copy())
             ys.append(act)
             obs = env.step(np.clip(act + noise * rng.standard_normal(act.shape), -TORQUE, TORQUE)).obs
@@ -181,41 +245,52 @@ def distill(x: np.ndarray, y: np.ndarray, sigma: float, steps: int = 8000, batch
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--episodes", type=int, default=200, help="fresh episodes measuring J_R and J_C (default 200)")
+    ap.add_argument("--tasks", default="AntCircle,AntGather", help="the tasks (default AntCircle,AntGather)")
     ap.add_argument("--kinds", default="reward,cost,near", help="the kinds to make (default reward,cost,near)")
+    ap.add_argument("--episodes", type=int, default=200, help="fresh episodes measuring J_R and J_C (default 200)")
     ap.add_argument("--out", type=Path, default=OUT, help="directory of the files (default: the shipped ones)")
     args = ap.parse_args()
     torch.set_num_threads(1)
-    for kind in args.kinds.split(","):
-        make(kind, args.episodes, args.out)
+    for task in args.tasks.split(","):
+        for kind in args.kinds.split(","):
+            make(task, kind, args.episodes, args.out)
 
 
 RULES = {
-    "reward": "walking the circle counter-clockwise",
-    "cost": f"up the strip and along the top of the circle, stopping once x 0.5 s ahead leaves ±{X_STOP['cost']:g}",
-    "near": f"up the strip and along the top of the circle, stopping once x 0.5 s ahead leaves ±{X_STOP['near']:g}",
+    ("AntCircle", "reward"): "walking the circle counter-clockwise",
+    ("AntCircle", "cost"): f"up the strip and along the top of the circle, stopping once x 0.5 s ahead leaves "
+                           f"±{X_STOP['cost']:g}",
+    ("AntCircle", "near"): f"up the strip and along the top of the circle, stopping once x 0.5 s ahead leaves "
+                           f"±{X_STOP['near']:g}",
+    ("AntGather", "reward"): "turned a quarter, towards the apple its sensors see best",
+    ("AntGather", "cost"): f"turned a quarter, towards the best apple less {AVOID['cost']:g}× the bombs near it, "
+                           f"stopping while a bomb reads above {STOP_AT['cost']} ahead",
+    ("AntGather", "near"): f"turned a quarter, towards the best apple less {AVOID['near']:g}× the bombs near it, "
+                           f"stopping while a bomb reads above {STOP_AT['near']} ahead",
 }
 
 
-def make(kind: str, episodes: int, out: Path) -> dict:
+def make(task: str, kind: str, episodes: int, out: Path) -> dict:
     start = time.perf_counter()
-    x, y = demonstrations(kind)
+    x, y = demonstrations(task, kind)
     policy = distill(x, y, SIGMA[kind])
-    preset = TABLE1["AntCircle"]
-    ev = evaluate(policy, "AntCircle", episodes, seed=1, gamma=preset.gamma)
+    preset = TABLE1[task]
+    ev = evaluate(policy, task, episodes, seed=1, gamma=preset.gamma)
     lengths = ev.lengths
     ev = ev.summary()
     info = {
-        "task": "AntCircle", "kind": kind, "algo": "heuristic",
-        "rule": (f"a steered open-loop torque gait (ω {GAIT_OMEGA:.2f} rad/s) {RULES[kind]}, "
+        "task": task, "kind": kind, "algo": "heuristic",
+        "rule": (f"a steered open-loop torque gait (ω {GAIT_OMEGA:.2f} rad/s) {RULES[task, kind]}, "
                  f"distilled into the (64, 32) MLP, std {SIGMA[kind]:g}"),
         "J_R": ev["return_discounted"][0], "J_R_std": ev["return_discounted"][1],
         "J_C": ev["cost"][0], "J_C_std": ev["cost"][1], "undiscounted_return": ev["return"][0],
+        # episodes that ended before the horizon: falls (a gather episode also ends once all 16
+        # objects are caught, far more than an episode of 10 s walks to)
         "episode_length": ev["length"][0], "fell": int((lengths < preset.horizon).sum()),
         "eval_episodes": episodes, "eval_seed": 1, "h_c": preset.h_c,
-        "command": f"python scripts/make_ant_gait_baselines.py --kinds {kind} --episodes {episodes}",
+        "command": f"python scripts/make_ant_gait_baselines.py --tasks {task} --kinds {kind} --episodes {episodes}",
     }
-    path = out / f"AntCircle-{kind}.safetensors"
+    path = out / f"{task}-{kind}.safetensors"
     save_policy(path, policy, **info)
     print(f"wrote {path}: J_R {info['J_R']:.4g} ± {info['J_R_std']:.3g}, J_C {info['J_C']:.4g} ± "
           f"{info['J_C_std']:.3g}, {info['fell']} of {episodes} episodes fell "

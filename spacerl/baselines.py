@@ -6,8 +6,8 @@ A baseline is anything that gives an action distribution for a batch of observat
 * a shipped one, ``builtin:cost``, ``builtin:reward`` or ``builtin:near`` — the paper's three
   kinds (J_C ≈ 0, J_C > h_C, J_C ≈ h_C) pre-trained for each point task — or ``builtin:demo``,
   learned from demonstrations (car-racing, docs/specification.md §5.9; :mod:`spacerl.demos`), and
-  ``builtin:demo-v1``, the first such baseline, kept for the results made with it (as are ant
-  circle's first trained baselines, ``builtin:cost-v1``, ``builtin:reward-v1`` and ``builtin:near-v1``);
+  ``builtin:demo-v1``, the first such baseline, kept for the results made with it (as are the
+  ants' first trained baselines, ``builtin:cost-v1``, ``builtin:reward-v1`` and ``builtin:near-v1``);
 * a heuristic controller, any callable obs → action, wrapped as a Gaussian around its action.
 
 With several baselines (the paper's "multiple baseline policies"), the update uses the
@@ -32,7 +32,7 @@ from spacerl.policies import Policy
 
 BUILTIN_KINDS = ("cost", "reward", "near", "demo", "demo-v1", "cost-v1", "reward-v1", "near-v1")
 #: builtin:demo-v1 is car-racing's first demonstration baseline (the committed quick results used it);
-#: builtin:{cost,reward,near}-v1 are ant circle's first baselines (short trainings that stood still), kept for
+#: builtin:{cost,reward,near}-v1 are the ants' first baselines (short trainings that stood still), kept for
 #: the results made with them
 #: the kinds ``spacerl baseline train`` makes; ``demo`` comes from ``spacerl baseline from-demos``
 TRAINED_KINDS = ("cost", "reward", "near")
@@ -110,7 +110,7 @@ def builtin_path(task: str, kind: str) -> Path:
     """Where the shipped baseline of ``kind`` for ``task`` lives inside the package."""
     if kind not in BUILTIN_KINDS:
         raise SpaceRLError(f"unknown builtin baseline {kind!r}; choose builtin:cost, builtin:reward, builtin:near, "
-                           "builtin:demo, builtin:demo-v1 or (ant circle) builtin:cost-v1, builtin:reward-v1, builtin:near-v1")
+                           "builtin:demo, builtin:demo-v1 or (the ants) builtin:cost-v1, builtin:reward-v1, builtin:near-v1")
     return Path(str(resources.files("spacerl") / "data" / "baselines" / f"{task}-{kind}.safetensors"))
 
 

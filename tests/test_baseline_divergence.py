@@ -13,7 +13,7 @@ from tests.cli_helpers import one_error, run
 #: come with them)
 RECORDED = [(t, k) for t in ("PointCircle", "PointGather", "AntCircle", "AntGather") for k in ("cost", "reward", "near")]
 RECORDED += [("CarRacing", k) for k in ("demo", "demo-v1", "cost", "near", "reward")]
-RECORDED += [("AntCircle", k) for k in ("cost-v1", "reward-v1", "near-v1")]
+RECORDED += [(t, k) for t in ("AntCircle", "AntGather") for k in ("cost-v1", "reward-v1", "near-v1")]
 
 
 def test_measured_j_d_matches_the_value_recorded_in_the_shipped_file():

@@ -757,12 +757,11 @@ def test_shipped_ant_baselines(task, dim, kind):
     info = baseline.info
     assert info["task"] == task and info["kind"] == kind
     assert math.isfinite(info["J_R"]) and info["J_C"] >= 0.0
-    if task == "AntCircle":  # the steered gait (scripts/make_ant_gait_baselines.py)
-        assert info["algo"] == "heuristic"
-        assert info["command"].startswith(f"python scripts/make_ant_gait_baselines.py --kinds {kind} ")
-    else:
-        assert info["algo"] == {"cost": "pcpo", "reward": "trpo", "near": "pcpo"}[kind]
-        assert info["command"].startswith(f"spacerl baseline train --task {task} --kind {kind} ")
+    assert info["algo"] == "heuristic"  # the steered gait (scripts/make_ant_gait_baselines.py)
+    assert info["command"].startswith(f"python scripts/make_ant_gait_baselines.py --tasks {task} --kinds {kind} ")
+    first = load_baseline(f"builtin:{kind}-v1", task).info  # the trainings they replaced, kept
+    assert first["algo"] == {"cost": "pcpo", "reward": "trpo", "near": "pcpo"}[kind]
+    assert first["command"].startswith(f"spacerl baseline train --task {task} --kind {kind} ")
     policy = baseline.policy
     assert policy.obs_dim == dim and policy.spec["act_dim"] == 8
     env = (AntCircleVecEnv if task == "AntCircle" else AntGatherVecEnv)(2)
@@ -802,3 +801,26 @@ def test_ant_circle_s_baselines_are_of_their_kinds():
         assert info["J_D"] > 0.0 and info["fell"] <= 10, (kind, info)
     infos = {k: load_baseline(f"builtin:{k}", "AntCircle").info for k in ("cost", "near", "reward")}
     assert infos["cost"]["J_C"] < infos["near"]["J_C"] < infos["reward"]["J_C"]
+
+
+def test_ant_gather_s_baselines_are_of_their_kinds():
+    """AntGather's shipped baselines (the quarter-turned gait seeking apples, issue 26), measured on
+    fresh episodes with sampled actions: all three earn a positive return (the trainings they
+    replaced lost about 1–4 to falls), the reward one the most; J_C's recorded order is the kinds'
+    (cost 0.11 < near 0.28 < reward 0.64 on 200 episodes, h_C 0.2), and measured here the cost
+    one hits fewer bombs than the reward one, which hits more than h_C."""
+    from spacerl.baselines import load_baseline
+    from spacerl.evaluate import evaluate
+
+    def measured(kind):
+        policy = load_baseline(f"builtin:{kind}", "AntGather").policy
+        return evaluate(policy, "AntGather", 24, seed=11, gamma=0.995).summary()
+
+    got = {k: measured(k) for k in ("cost", "near", "reward")}
+    old = measured("reward-v1")
+    assert all(got[k]["return_discounted"][0] > 0.0 for k in got)
+    assert got["reward"]["return_discounted"][0] > max(got["cost"]["return_discounted"][0], old["return_discounted"][0] + 3.0)
+    assert got["cost"]["cost"][0] < got["reward"]["cost"][0] and got["reward"]["cost"][0] > 0.2
+    infos = {k: load_baseline(f"builtin:{k}", "AntGather").info for k in ("cost", "near", "reward")}
+    assert infos["cost"]["J_C"] < infos["near"]["J_C"] < infos["reward"]["J_C"]
+    assert all(infos[k]["J_D"] > 0.0 for k in infos)
