@@ -9,8 +9,8 @@ W="--workers 1 --budget study"
 # issue 27's central comparison on TASKS: fig10's SPACE (pi_B^cost; car-racing pi_B^demo) against PCPO, and
 # fig12's dynamic against fixed h_D (fig12 has SPACE methods only, so no --methods there)
 central() {
-  $E fig10 --tasks "$1" --methods space,pcpo --seeds 3 $W --out results/study
-  $E fig12 --tasks "$1" --seeds 3 $W --out results/study
+  $E fig10 --tasks "$1" --methods space,pcpo --seeds 3 $W "${@:2}" --out results/study
+  $E fig12 --tasks "$1" --seeds 3 $W "${@:2}" --out results/study
 }
 # pick K TASKS [OPTIONS]: the K best of issue 28's candidates on TASKS by the pre-registered rule (echo: "paper")
 pick() {
@@ -47,7 +47,14 @@ stage() {
     grid-central) stage grid-learning; central Grid ;;
     grid-fig11) $E fig11 --tasks Grid --seeds 3 $W --out results/study ;;
     grid) stage grid-central; stage grid-fig11 ;;
-    ant) for task in AntGather AntCircle; do $E learning --tasks "$task" --seeds 3 $W --out results/study; central "$task"; done ;;
+    # the ants, at ANT_SET's labelled budget variant when it is set (issue 26: e.g. ANT_SET=delta=0.01 if PCPO
+    # does not learn the ant at Table 1's delta; the same for every method compared)
+    ant) for task in AntGather AntCircle; do
+           $E learning --tasks "$task" --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study
+           central "$task" ${ANT_SET:+--set "$ANT_SET"}
+           # issue 27's fig11 on the ants: their three kinds of baseline walk since 2026-12-18 (docs/baselines.md)
+           $E fig11 --tasks "$task" --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study
+         done ;;
     car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study; central CarRacing
                 $E fig11 --tasks CarRacing --seeds 3 $W --out results/study ;;
     # issue 28's selection (results/RESULTS.md: the protocol, fixed before its runs; scripts/select_candidates.py
