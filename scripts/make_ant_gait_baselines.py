@@ -85,7 +85,7 @@ SIGMA = {"reward": 15.0, "cost": 5.0, "near": 5.0}
 # reading counts AVOID times, spread to its neighbouring bins at 0.8) and stop while a bomb reads
 # above STOP_AT within 40° of the direction of travel (intensity 1 − distance/6: 0.5 is 3 m away)
 AVOID = {"reward": 0.0, "near": 2.0, "cost": 4.0}
-STOP_AT = {"reward": None, "near": 0.6, "cost": 0.3}
+STOP_AT = {"reward": None, "near": 0.5, "cost": 0.3}
 SCAN = 0.8  # rad: with nothing in view, walk this far left of straight on (a wide left-turning search)
 
 

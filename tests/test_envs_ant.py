@@ -807,7 +807,7 @@ def test_ant_gather_s_baselines_are_of_their_kinds():
     """AntGather's shipped baselines (the quarter-turned gait seeking apples, issue 26), measured on
     fresh episodes with sampled actions: all three earn a positive return (the trainings they
     replaced lost about 1–4 to falls), the reward one the most; J_C's recorded order is the kinds'
-    (cost 0.065 < near 0.28 < reward 0.64 on 200 episodes, h_C 0.2), and measured here the cost
+    (cost 0.065 < near 0.145 < reward 0.64 on 200 episodes, h_C 0.2), and measured here the cost
     one hits fewer bombs than the reward one, which hits more than h_C."""
     from spacerl.baselines import load_baseline
     from spacerl.evaluate import evaluate
