@@ -272,3 +272,17 @@ def test_plot_of_a_damaged_progress_file(tmp_path, trained, capsys):
     (d / "progress.csv").write_bytes(b"\xff\xfe\x00garbage")
     rc, _, err = run(capsys, "plot", d, "--out", tmp_path / "x.png")
     assert_clean_error(rc, err)
+
+
+def test_a_closed_stdout_stops_the_command_quietly():
+    """``spacerl baseline list | head -3``: once the reader has gone, the command stops without an
+    ``error: [Errno 32] Broken pipe`` line (it printed one), with the shell's status for SIGPIPE."""
+    import subprocess
+    import sys
+
+    proc = subprocess.Popen([sys.executable, "-m", "spacerl.cli", "baseline", "list"], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE)
+    proc.stdout.close()  # the reader goes away before the command writes
+    _, err = proc.communicate(timeout=120)
+    assert b"error" not in err.lower(), err
+    assert proc.returncode == 141

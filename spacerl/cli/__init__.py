@@ -7,6 +7,7 @@ One module per command, each with ``add_parser(sub)`` and ``run(args)``. User mi
 
 from __future__ import annotations
 
+import os
 import sys
 
 from spacerl.cli import baseline, bench, demo, experiment, plot, train
@@ -47,6 +48,9 @@ def main(argv=None) -> int:
     except KeyboardInterrupt:
         print(interrupt_message(args), file=sys.stderr)
         return 130
+    except BrokenPipeError:  # the reader of stdout has gone (`spacerl baseline list | head`): stop quietly
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())  # so that exiting flushes nowhere
+        return 141  # the shell's status for a command stopped by SIGPIPE
     except OSError as exc:  # unwritable paths, full disks, files in the way
         print(f"error: {exc}", file=sys.stderr)
         return 2
