@@ -6,7 +6,7 @@
 # Resumable, two runs at a time at one torch thread, from a snapshot with SPACERL_SNAPSHOT=DIR:
 # results/chains.sh.
 #   bash results/run_quick_traffic.sh [STAGE...]   (default: bottleneck grid; the bottleneck's 75
-#   runs of 20 updates are the cheaper, the grid's 75 of 50 updates the longer)
+#   runs of 20 updates of 10,000 samples, the grid's 75 of 50 updates of 2,000)
 source "$(dirname "$0")/chains.sh"
 W="--workers 1 --budget quick --seeds 5 --out results/quick-traffic"
 figures() { local f; for f in fig10 fig11 fig12 fig13 fig14 fig15; do $E "$f" --tasks "$1" $W; done; }

@@ -233,7 +233,10 @@ TASKS: dict[str, TaskSpec] = {
                           max_envs=1000, quick_budget=(120, 10_000), study_budget=(1500, 10_000)),
     "Grid": TaskSpec("Grid", "spacerl/Grid-v0", TABLE1["Grid"], env="spacerl.envs.traffic.grid:GridEnv",
                      max_envs=5, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException"),
-                     quick_budget=(50, 10_000), study_budget=(200, 10_000)),
+                     # quick: 2,000 samples (one episode per copy) since issue 23's demand made a
+                     # sample cost ~6× more (13.9 s per 10,000, docs/benchmarks.md): 50 × 10,000
+                     # would take fig10's 35 runs 3.4 h, not the quick budget's hour
+                     quick_budget=(50, 2_000), study_budget=(200, 10_000)),
     "Bottleneck": TaskSpec("Bottleneck", "spacerl/Bottleneck-v0", TABLE1["Bottleneck"],
                            env="spacerl.envs.traffic.bottleneck:BottleneckEnv",
                            max_envs=5, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException"),
