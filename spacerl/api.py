@@ -17,6 +17,7 @@ from spacerl.config import TrainConfig
 from spacerl.errors import SpaceRLError
 from spacerl.io import atomic_write_json
 from spacerl.policies import Policy
+from spacerl.presets import preset_settings
 from spacerl.rundir import (  # noqa: F401  (read_config, read_run_file, fresh_start_hint: their old home)
     CHECKPOINT,
     CONFIG,
@@ -148,11 +149,13 @@ def train_arguments(
     updates: int | None = None,
     settings: dict[str, Any] | None = None,
     env_kwargs: dict[str, Any] | None = None,
+    preset: str | None = None,
 ) -> dict[str, Any]:
     """The keyword arguments of :func:`train` for a new run: a replayed run's configuration
-    (``replay``: its config.json or run directory), overridden by ``settings``, overridden by
-    the arguments given here; ``env_kwargs`` are added, key by key, to the environment keyword
-    arguments the settings (or the replayed run) give. ``spacerl train --config`` is this.
+    (``replay``: its config.json or run directory), overridden by ``preset``'s settings
+    (:mod:`spacerl.presets`), overridden by ``settings``, overridden by the arguments given here;
+    ``env_kwargs`` are added, key by key, to the environment keyword arguments the settings (or
+    the replayed run) give. ``spacerl train --config`` is this.
 
     ``task``, ``algo``, ``baseline`` and ``updates`` left ``None`` are the replayed run's (a
     replayed baseline must still be a file here, or builtin:), else the defaults: PointCircle,
@@ -177,7 +180,10 @@ def train_arguments(
                     raise SpaceRLError(f"the replayed run's baseline {b!r} is not a file here (a Python object "
                                        "or a moved file): pass --baseline")
             baseline = replayed["baseline"]
-        settings = {**{k: v for k, v in replayed.items() if k not in RUN_ARGUMENTS}, **settings}
+    base = {k: v for k, v in replayed.items() if k not in RUN_ARGUMENTS} if replay is not None else {}
+    if preset is not None:
+        settings = {**preset_settings(preset, task or "PointCircle", algo or "space", {**base, **settings}), **settings}
+    settings = {**base, **settings}
     _refuse_unknown(settings)
     if env_kwargs:
         settings["env_kwargs"] = {**(settings.get("env_kwargs") or {}), **env_kwargs}
@@ -198,6 +204,7 @@ def train(
     verbose: bool | None = None,
     tensorboard: bool | None = None,
     allow_negative_h_c: bool = False,
+    preset: str = "paper",
     **settings: Any,
 ) -> TrainResult:
     """Train ``algo`` on ``env`` guided by ``baseline``; returns ``(policy, run_dir)`` (a
@@ -215,6 +222,10 @@ def train(
     after rounding ``batch_size`` to whole rounds of the environments) and a summary at the
     end. ``tensorboard=False`` writes no TensorBoard events (a resumed run keeps its choice).
     A negative ``h_c`` is refused unless ``allow_negative_h_c=True``.
+
+    ``preset`` names a SPACE configuration (:mod:`spacerl.presets`): ``"paper"``, the default, is the
+    paper's SPACE; the others are beyond the paper and add their settings (those given in
+    ``settings`` win). The run records the settings, not the name; a resumed run keeps its own.
     """
     verbose = progress if verbose is None else verbose
     names, objects = _baseline_names(baseline)
@@ -222,8 +233,9 @@ def train(
         if run_dir is None:
             raise SpaceRLError("resume needs the run directory")
         cfg = read_config(run_dir)
-        if settings:
-            raise SpaceRLError(f"a resumed run keeps its configuration; do not pass {', '.join(sorted(settings))}")
+        if settings or preset != "paper":
+            given = sorted(settings) + ([f"preset={preset}"] if preset != "paper" else [])
+            raise SpaceRLError(f"a resumed run keeps its configuration; do not pass {', '.join(given)}")
         if objects and names != cfg.baseline:
             raise SpaceRLError(f"the run was trained with baseline(s) {cfg.baseline}, not {names}")
         if not objects:
@@ -236,6 +248,7 @@ def train(
             tensorboard = logging.get("tensorboard", True) if isinstance(logging, dict) else True
     else:
         _refuse_unknown(settings)
+        settings = {**preset_settings(preset, env, algo, settings), **settings}
         if callable(env) and not isinstance(env, str):
             task = settings.pop("task", "custom")
             env_source = env

@@ -19,6 +19,7 @@ from spacerl.cli.common import command_as_typed
 from spacerl.cli_args import check_output, env_arg, non_negative, number, positive_int, seed, setting
 from spacerl.config import TrainConfig
 from spacerl.errors import SpaceRLError
+from spacerl.presets import PRESETS
 from spacerl.tasks import TASKS
 
 NO_BASELINE = tuple(a for a in ALGORITHMS if a not in NEEDS_BASELINE)
@@ -115,6 +116,10 @@ def add_parser(sub) -> None:
     p.add_argument("--set", type=setting, action="append", metavar="KEY=VALUE",
                    help="any other setting of spacerl.config.TrainConfig, e.g. --set delta=2e-4 "
                         "(see --list-settings)")
+    p.add_argument("--preset", choices=tuple(PRESETS), metavar="NAME",
+                   help="a SPACE configuration by name: paper (the default: the paper's SPACE) or one beyond the "
+                        f"paper ({', '.join(n for n in PRESETS if n != 'paper')}; docs/algorithms.md); --set and "
+                        "the options win over its settings")
     p.add_argument("--config", metavar="FILE",
                    help="replay a run: take task, algorithm, baselines and every setting from its config.json "
                         "(or its run directory); options given as well override them")
@@ -197,7 +202,7 @@ def run(args) -> int:
             raise SpaceRLError(f"--set {key}=... is not a setting" + (f"; use {use}" if use else ""))
     tensorboard = False if args.no_tensorboard else None
     if args.resume:
-        names = [flag[2:].replace("-", "_") for flag, _ in _configuration_options()] + ["config", "out"]
+        names = [flag[2:].replace("-", "_") for flag, _ in _configuration_options()] + ["config", "out", "preset"]
         given = [name for name in names if name not in RESUME_OPTIONS and getattr(args, name) is not None]
         if given or settings:
             raise SpaceRLError(f"--resume continues a run with its own configuration; only --updates, --no-progress "
@@ -212,7 +217,7 @@ def run(args) -> int:
     check_output(args.out, "run directory", is_dir=True)
     arguments = train_arguments(args.config, task=args.task, algo=args.algo, baseline=_baselines(args.baseline),
                                 updates=args.updates, settings={**settings, **_option_settings(args)},
-                                env_kwargs=dict(args.env_arg or []))
+                                env_kwargs=dict(args.env_arg or []), preset=args.preset)
     task, algo = arguments["env"], arguments["algo"]
     if get_algorithm(algo).lacks_baseline(arguments["baseline"]):
         from spacerl.tasks import env_id

@@ -10,6 +10,7 @@ from pathlib import Path
 from spacerl import cli_args
 from spacerl.errors import SpaceRLError
 from spacerl.experiments.grids import BEYOND_PAPER, BUDGETS, EXPERIMENTS, expand
+from spacerl.presets import PRESETS
 from spacerl.tasks import TASKS
 
 
@@ -35,6 +36,10 @@ def add_experiment_parser(sub) -> None:
                    help="a TrainConfig setting for every method alike (e.g. delta=0.01: a labelled variant of a "
                         "budget); it enters the runs' ids; not one the figure varies, nor task, algo, baseline, "
                         "seed, updates or batch_size")
+    p.add_argument("--preset", metavar="NAME", choices=tuple(PRESETS),
+                   help="a SPACE configuration by name for the grid's SPACE methods (the others are unchanged): "
+                        f"paper (the default) or one beyond the paper ({', '.join(n for n in PRESETS if n != 'paper')}; "
+                        "docs/algorithms.md); it enters their runs' ids and labels")
     p.add_argument("--updates", type=cli_args.positive_int, help="override the budget's number of updates")
     p.add_argument("--batch-size", type=cli_args.positive_int, help="override the budget's samples per update")
     p.add_argument("--executor", choices=("local", "ray"), default="local")
@@ -50,7 +55,7 @@ def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, bud
                    updates: int | None = None, batch_size: int | None = None, executor: str = "local",
                    ray_address: str | None = None, workers: int | None = None, command: str = "",
                    first_seed: int = 0, retries: int = 2, results: list | None = None,
-                   algos: list[str] | None = None, settings: dict | None = None) -> dict:
+                   algos: list[str] | None = None, settings: dict | None = None, preset: str | None = None) -> dict:
     """Run experiment ``name`` (or ``"all"``) and write its outputs; returns {name: written paths}.
 
     ``results``, if given, receives one dict per run (its status, and error and log path for a
@@ -65,7 +70,8 @@ def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, bud
         raise SpaceRLError("--ray-address needs --executor ray")
     out = Path(out)
     names = EXPERIMENTS if name == "all" else (name,)
-    grids = {n: expand(n, tasks, seeds, budget, updates, batch_size, first_seed, algos, settings) for n in names}
+    grids = {n: expand(n, tasks, seeds, budget, updates, batch_size, first_seed, algos, settings, preset)
+             for n in names}
     unique = list({s.run_id: s for specs in grids.values() for s in specs}.values())
     out.mkdir(parents=True, exist_ok=True)
     desc = f"{name}: runs"
@@ -75,7 +81,8 @@ def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, bud
         done = run_local(unique, out, workers=workers, desc=desc, retries=retries)
     if results is not None:
         results.extend(done)
-    return {n: write_outputs(n, specs, out, command, settings) for n, specs in grids.items()}
+    tag = dict(settings or {}, **({"preset": preset} if preset not in (None, "paper") else {}))
+    return {n: write_outputs(n, specs, out, command, tag or None) for n, specs in grids.items()}
 
 
 #: TrainConfig fields a grid defines itself, which ``--set`` may not change
@@ -108,6 +115,8 @@ def command_line(args) -> str:
         parts += ["--methods", args.methods]
     for key, value in args.set:
         parts += ["--set", f"{key}={json.dumps(value)}"]
+    if args.preset:
+        parts += ["--preset", args.preset]
     parts += ["--budget", args.budget]
     for flag, value in (("--updates", args.updates), ("--batch-size", args.batch_size)):
         if value is not None:
@@ -135,7 +144,8 @@ def cmd_experiment(args) -> int:
     if args.dry_run:
         names = EXPERIMENTS if args.name == "all" else (args.name,)
         specs = {s.run_id: s for n in names for s in expand(n, tasks, args.seeds, args.budget, args.updates,
-                                                           args.batch_size, args.first_seed, algos, settings)}
+                                                           args.batch_size, args.first_seed, algos, settings,
+                                                           args.preset)}
         for s in specs.values():
             print(f"{s.run_id}: {s.label}, {s.updates} updates of {s.settings['batch_size']:,} samples")
         print(f"{len(specs)} runs")
@@ -147,7 +157,7 @@ def cmd_experiment(args) -> int:
     written = run_experiment(args.name, tasks, args.seeds, args.out, args.budget, args.updates, args.batch_size,
                              args.executor, args.ray_address, args.workers, command=command,
                              first_seed=args.first_seed, retries=args.retries, results=results, algos=algos,
-                             settings=settings)
+                             settings=settings, preset=args.preset)
     for paths in written.values():
         for p in paths:
             print(f"wrote {p}")

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field
 from typing import Sequence
 
 from spacerl.errors import SpaceRLError
+from spacerl.presets import get_preset, preset_settings
 from spacerl.tasks import TASKS, get_task
 
 EXPERIMENTS = ("fig10", "fig11", "fig12", "fig13", "fig14", "fig15", "table2")
@@ -64,9 +65,10 @@ class Method:
         return (self.algo, self.baseline, tuple(sorted(self.settings.items())))
 
 
-def _methods(name: str, task: str) -> list[Method]:
+def _methods(name: str, task: str, over: dict | None = None) -> list[Method]:
     """The curves of figure ``name`` on ``task``: SPACE and the comparison methods, guided by the
-    task's figure baseline (π_B^cost; car-racing: the demonstrations' π_B)."""
+    task's figure baseline (π_B^cost; car-racing: the demonstrations' π_B). ``over``: the settings
+    every method of the grid shares (``--set``), from which the candidates' δ and log std are taken."""
     base = TASKS[task].figure_baseline
     kind = base.split(":", 1)[1]
     space = Method(f"SPACE (π_B^{kind})", "space", base)
@@ -99,31 +101,30 @@ def _methods(name: str, task: str) -> list[Method]:
     if name == "learning":
         return [Method("PCPO", "pcpo"), Method("TRPO (reward only)", "trpo")]
     if name == "candidates":  # issue 28: the configurations a recommended SPACE is chosen from
-        preset = get_task(task).preset
-        cap = {"max_divergence_kl": float(preset.delta)}
-        own_sigma = {"baseline_log_std": float(preset.init_log_std)}
+        def beyond(label: str, short: str) -> Method:
+            return Method(f"SPACE, {label} (beyond the paper)", "space", base, preset_settings(short, task, "space", over),
+                          short)
 
-        def beyond(label: str, short: str, **settings) -> Method:
-            return Method(f"SPACE, {label} (beyond the paper)", "space", base, settings, short)
-
-        return _methods("options", task) + [
-            beyond("h_D rule cost_ratio", "cost_ratio", hd_rule="cost_ratio"),
-            beyond("h_D rule jd_growth", "jd_growth", hd_rule="jd_growth"),
-            beyond("cost_ratio + KL ≤ δ", "cost_ratio+kl_cap", hd_rule="cost_ratio", **cap),
-            beyond("jd_growth + KL ≤ δ", "jd_growth+kl_cap", hd_rule="jd_growth", **cap),
-            beyond("jd_growth + π_B's log std", "jd_growth+sigma", hd_rule="jd_growth", **own_sigma),
-            beyond("h_D rule geometric", "geometric", hd_rule="geometric"),
-            beyond("geometric + KL ≤ δ", "geometric+kl_cap", hd_rule="geometric", **cap),
+        return _methods("options", task, over) + [
+            beyond("h_D rule cost_ratio", "cost_ratio"),
+            beyond("h_D rule jd_growth", "jd_growth"),
+            beyond("cost_ratio + KL ≤ δ", "cost_ratio+kl_cap"),
+            beyond("jd_growth + KL ≤ δ", "jd_growth+kl_cap"),
+            beyond("jd_growth + π_B's log std", "jd_growth+sigma"),
+            beyond("h_D rule geometric", "geometric"),
+            beyond("geometric + KL ≤ δ", "geometric+kl_cap"),
         ]
     if name == "options":  # beyond the paper: what it leaves open about the baseline's σ and the step
         preset = get_task(task).preset
+        log_std = (over or {}).get("init_log_std", preset.init_log_std)
+        delta = (over or {}).get("delta", preset.delta)
         return [Method(space.label, "space", base, {}, "paper"),
-                Method(f"SPACE, π_B's log std = {preset.init_log_std:g} (beyond the paper)", "space", base,
-                       {"baseline_log_std": float(preset.init_log_std)}, "sigma"),
+                Method(f"SPACE, π_B's log std = {log_std:g} (beyond the paper)", "space", base,
+                       preset_settings("sigma", task, "space", over), "sigma"),
                 Method("SPACE, divergence of the means (beyond the paper)", "space", base,
-                       {"divergence": "mean_kl"}, "mean_kl"),
-                Method(f"SPACE, projection KL ≤ δ = {preset.delta:g} (beyond the paper)", "space", base,
-                       {"max_divergence_kl": float(preset.delta)}, "kl_cap")]
+                       preset_settings("mean_kl", task, "space", over), "mean_kl"),
+                Method(f"SPACE, projection KL ≤ δ = {delta:g} (beyond the paper)", "space", base,
+                       preset_settings("kl_cap", task, "space", over), "kl_cap")]
     raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS + BEYOND_PAPER)}")
 
 
@@ -177,17 +178,21 @@ class RunSpec:
 
 def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updates: int | None = None,
            batch_size: int | None = None, first_seed: int = 0, algos: Sequence[str] | None = None,
-           settings: dict | None = None) -> list[RunSpec]:
+           settings: dict | None = None, preset: str | None = None) -> list[RunSpec]:
     """The runs of experiment ``name``: methods × tasks × seeds (first_seed … first_seed + seeds − 1);
     with ``algos``, only the methods of those algorithms (e.g. fig10's SPACE and PCPO); ``settings``
     (TrainConfig fields) apply to every method alike — a labelled variant of a budget, such as a
-    larger δ, for every method compared — and may not set what a figure varies."""
+    larger δ, for every method compared — and may not set what a figure varies. ``preset``
+    (:mod:`spacerl.presets`) configures the grid's SPACE methods, and only those; a preset beyond
+    the paper's labels them ``[preset NAME]``."""
     if name not in EXPERIMENTS + BEYOND_PAPER:
         raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS + BEYOND_PAPER)}")
     if budget not in BUDGETS:
         raise SpaceRLError(f"unknown budget {budget!r}; choose {', '.join(BUDGETS)}")
     if seeds < 1:
         raise SpaceRLError("--seeds must be at least 1")
+    if preset is not None:
+        get_preset(preset)  # an unknown name fails here, with the list
     if first_seed < 0:
         raise SpaceRLError("--first-seed must be non-negative")
     specs = []
@@ -195,16 +200,16 @@ def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updat
         if task not in TASKS:
             raise SpaceRLError(f"unknown or unavailable task {task!r}; choose from {', '.join(TASKS)}")
         spec = get_task(task)
-        preset = spec.preset
+        table1 = spec.preset
         if name == "table2":
-            n_updates, batch = TABLE2_UPDATES, preset.batch_size
+            n_updates, batch = TABLE2_UPDATES, table1.batch_size
         elif budget == "paper":
-            n_updates, batch = preset.updates, preset.batch_size
+            n_updates, batch = table1.updates, table1.batch_size
         else:
             n_updates, batch = getattr(spec, BUDGETS[budget])
         n_updates = updates or n_updates
         batch = batch_size or batch
-        methods = _methods(name, task)
+        methods = _methods(name, task, settings)
         if algos:  # algorithm names, or the methods' own short names (the candidates')
             known = {m.algo for m in methods} | {m.name for m in methods if m.name}
             unknown = sorted(set(algos) - known)
@@ -218,9 +223,18 @@ def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updat
             clash = sorted(set(settings or {}) & set(method.settings))
             if clash:
                 raise SpaceRLError(f"{name} varies {', '.join(clash)} itself; --set cannot set it")
-            run_settings = dict(method.settings, **(settings or {}), batch_size=batch)
-            label = method.label + (" [" + ", ".join(f"{k}={v}" for k, v in sorted(settings.items())) + "]"
-                                    if settings else "")
+            chosen = {}
+            if preset not in (None, "paper") and method.algo == "space":
+                chosen = preset_settings(preset, task, "space", settings)
+                clash = sorted(k for k in set(chosen) & set(method.settings) if chosen[k] != method.settings[k])
+                if clash:
+                    raise SpaceRLError(f"{name} varies {', '.join(clash)} itself; --preset {preset} cannot set it")
+                clash = sorted(set(chosen) & set(settings or {}))
+                if clash:
+                    raise SpaceRLError(f"--preset {preset} sets {', '.join(clash)}; --set cannot set it too")
+            run_settings = dict(method.settings, **chosen, **(settings or {}), batch_size=batch)
+            label = method.label + (f" [preset {preset}]" if chosen else "")
+            label += (" [" + ", ".join(f"{k}={v}" for k, v in sorted(settings.items())) + "]" if settings else "")
             for seed in range(first_seed, first_seed + seeds):
                 specs.append(RunSpec(name, label, task, method.algo, method.baseline, seed, n_updates, run_settings))
     return specs
