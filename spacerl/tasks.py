@@ -234,8 +234,9 @@ TASKS: dict[str, TaskSpec] = {
     "Grid": TaskSpec("Grid", "spacerl/Grid-v0", TABLE1["Grid"], env="spacerl.envs.traffic.grid:GridEnv",
                      max_envs=5, one_per_process=True, restart_on=("FatalTraCIError", "TraCIException"),
                      # quick: 2,000 samples (one episode per copy) since issue 23's demand made a
-                     # sample cost ~6× more (13.9 s per 10,000, docs/benchmarks.md): 50 × 10,000
-                     # would take fig10's 35 runs 3.4 h, not the quick budget's hour
+                     # sample dearer: 13.9 s per 10,000 on 2026-12-17, 4.1 s on 2026-12-18 (the VM
+                     # ran 2-3x faster), so 50 x 10,000 would take fig10's 35 runs 1-3.4 h; 2,000
+                     # keeps them within the quick budget's hour on either day (docs/benchmarks.md)
                      quick_budget=(50, 2_000), study_budget=(200, 10_000)),
     "Bottleneck": TaskSpec("Bottleneck", "spacerl/Bottleneck-v0", TABLE1["Bottleneck"],
                            env="spacerl.envs.traffic.bottleneck:BottleneckEnv",
