@@ -26,7 +26,7 @@ def test_committed_traffic_runs_are_not_taken_for_runs_on_the_new_settings():
 def test_the_revision_enters_the_hash_and_nothing_else(monkeypatch):
     import spacerl.experiments.grids as grids
 
-    spec = expand("fig10", ["Grid"], 1)[0]
+    spec = expand("fig10", ["Grid"], 1, batch_size=10_000)[0]  # results/quick's grid batch (50 × 10,000)
     new = spec.run_id
     monkeypatch.setattr(grids, "ENV_REVISIONS", {})
     old = spec.run_id
