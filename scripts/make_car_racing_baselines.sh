@@ -12,7 +12,11 @@
 # is a step with the brake on:
 #   cost   never brakes (brake_margin 1e9): it slows for turns by lifting off the gas only;
 #   near   brakes only far above its speed plan (brake_margin 30): a few braking steps per episode;
-#   reward a faster speed plan (lateral 400, decel 50) that brakes before most turns.
+#   reward builtin:demo's own actor (DDPG from the default driver's demonstrations, which brakes
+#          freely: J_C 112 on its demonstrations), with the brake sigma 0.01 of cost: no new
+#          training. (Until 2026-12-18 it was an actor learned from a faster driver, lateral 400 /
+#          decel 50, that braked before most turns; it earned J_R -8.94 +- 22.3, no more than cost's
+#          -3.32, so it was of its kind in cost only. Nothing committed used it.)
 # Driver settings chosen on 6 episodes each (seeds 2000-2005, the drivers themselves; 2026-12-17):
 #   never brakes  J_R 10.8 ± 17.0, J_C 0;   margin 25: J_C 19.8;   margin 35: J_C 1.8 ± 2.0;
 #   default (builtin:demo's driver) J_R 17.6 ± 7.1, J_C 112;   lateral 400/decel 50: J_R 16.4, J_C 78.
@@ -31,10 +35,33 @@ EPISODES=${EPISODES:-100}
 OUTDIR=${OUTDIR:-spacerl/data/baselines}  # OUTDIR=DIR: write them elsewhere
 export OMP_NUM_THREADS=1
 for kind in "${KINDS[@]}"; do
+  if [ "$kind" = reward ]; then
+    TMP=$(mktemp -d)/CarRacing-reward.safetensors
+    python - spacerl/data/baselines/CarRacing-demo.safetensors "$TMP" "$EVAL" <<'PY'
+import math, sys
+import torch
+from spacerl.checkpoint import load_policy, save_policy
+from spacerl.evaluate import evaluate
+policy, info = load_policy(sys.argv[1])
+std = [0.05, 0.05, 0.01]
+with torch.no_grad():
+    policy.log_std.copy_(torch.tensor([math.log(s) for s in std]))
+ev = evaluate(policy, "CarRacing", int(sys.argv[3]), seed=1, gamma=0.99).summary()  # 20 fresh tracks, as the others
+keep = {k: v for k, v in info.items() if not k.startswith("J_D")}
+save_policy(sys.argv[2], policy, **{**keep, "kind": "reward", "std": std, "derived_from": "builtin:demo",
+            "std_note": "builtin:demo's actor with the brake sigma 0.01 (issue 26, 2026-12-18)",
+            "J_R": ev["return_discounted"][0], "J_R_std": ev["return_discounted"][1], "J_C": ev["cost"][0],
+            "J_C_std": ev["cost"][1], "undiscounted_return": ev["return"][0],
+            "undiscounted_return_std": ev["return"][1], "eval_episodes": int(sys.argv[3])})
+PY
+    spacerl baseline divergence "$TMP" --task CarRacing --write
+    mv "$TMP" "$OUTDIR/CarRacing-reward.safetensors"
+    spacerl baseline info "$OUTDIR/CarRacing-reward.safetensors"
+    continue
+  fi
   case "$kind" in
     cost) driver='{"brake_margin": 1e9}'; std=0.05,0.05,0.01 ;;
     near) driver='{"brake_margin": 30.0}'; std=0.05,0.05,0.039 ;;
-    reward) driver='{"lateral": 400.0, "decel": 50.0}'; std=0.05,0.05,0.01 ;;
     *) echo "error: unknown kind $kind (cost, near or reward)" >&2; exit 2 ;;
   esac
   if [ ! -e "$DEMOS/$kind/demos.json" ]; then
