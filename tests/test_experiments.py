@@ -378,7 +378,7 @@ def test_claims_reward_side_needs_a_gap_beyond_the_pooled_seed_std():
 
 def test_study_budget_keeps_table1_updates_with_whole_episodes(capsys, tmp_path):
     from spacerl.config import TABLE1
-    from spacerl.experiments.grids import STUDY_BUDGETS
+    from spacerl.experiments.grids import QUICK_BUDGETS, STUDY_BUDGETS
     from spacerl.tasks import TASKS
 
     assert set(STUDY_BUDGETS) == set(TASKS)
@@ -386,6 +386,9 @@ def test_study_budget_keeps_table1_updates_with_whole_episodes(capsys, tmp_path)
         preset = TABLE1[task]
         assert updates == preset.updates, task  # the paper's number of updates, each bounded by δ
         assert batch <= preset.batch_size and batch % preset.horizon == 0, task  # whole episodes, fewer samples
+    for task, (updates, batch) in QUICK_BUDGETS.items():  # the quick budgets are smaller on both counts
+        preset = TABLE1[task]
+        assert updates < preset.updates and batch <= preset.batch_size, task
     assert main(["experiment", "fig12", "--tasks", "AntCircle", "--seeds", "1", "--budget", "study",
                  "--out", str(tmp_path / "x"), "--dry-run"]) == 0
     assert "2500 updates of 10,000 samples" in capsys.readouterr().out
