@@ -55,6 +55,9 @@ stage() {
            # issue 27's fig11 on the ants: their three kinds of baseline walk since 2026-12-18 (docs/baselines.md)
            $E fig11 --tasks "$task" --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study
          done ;;
+    # issue 27's central comparison on both ants before their learning and fig11 runs (seeds 0-2 of every
+    # task first): AntCircle, then AntGather; the `ant` stage skips these runs
+    ant-central) for task in AntCircle AntGather; do central "$task" ${ANT_SET:+--set "$ANT_SET"}; done ;;
     car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study; central CarRacing
                 $E fig11 --tasks CarRacing --seeds 3 $W --out results/study ;;
     # issue 28's selection (results/RESULTS.md: the protocol, fixed before its runs; scripts/select_candidates.py
@@ -76,4 +79,4 @@ stage() {
   esac
 }
 run_stages "point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing grid-probe" \
-  "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant car-racing selection-points selection-ant held-out" "$@"
+  "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central ant car-racing selection-points selection-ant held-out" "$@"
