@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import shlex
 import time
 from collections.abc import Callable, Sequence
@@ -191,6 +192,17 @@ def train_arguments(
             **settings}
 
 
+def _with_threads(run_dir: Path, cfg: TrainConfig, threads) -> TrainConfig:
+    """``cfg`` with another torch thread count, recorded in the run's config.json (a later resume keeps it)."""
+    if not isinstance(threads, int) or isinstance(threads, bool) or threads < 1:
+        raise SpaceRLError(f"torch_threads must be a positive integer, got {threads!r}")
+    cfg = dataclasses.replace(cfg, torch_threads=threads)
+    record = read_run_file(run_dir)
+    record["config"] = cfg.to_dict()
+    atomic_write_json(run_dir / CONFIG, record)
+    return cfg
+
+
 def train(
     env: str | Callable[[], gym.Env] = "PointCircle",
     algo: str = "space",
@@ -216,7 +228,9 @@ def train(
     :class:`~spacerl.baselines.Baseline` (e.g. a heuristic), a policy, or a list (the nearest
     is used). ``settings`` are :class:`~spacerl.config.TrainConfig` fields (Table 1 defaults).
     With ``resume=True`` the run in ``run_dir`` continues from its last checkpoint until it
-    has ``updates`` updates in all (its own configuration is used).
+    has ``updates`` updates in all (its own configuration is used; ``torch_threads=N``, a compute
+    setting, may change, and is recorded: the run's later last bits then differ from an
+    uninterrupted run's, which the run's log says).
 
     ``verbose`` (default: ``progress``) prints a line at the start (the samples per update,
     after rounding ``batch_size`` to whole rounds of the environments) and a summary at the
@@ -233,6 +247,7 @@ def train(
         if run_dir is None:
             raise SpaceRLError("resume needs the run directory")
         cfg = read_config(run_dir)
+        threads = settings.pop("torch_threads", None)  # compute only: the one setting a resumed run takes
         if settings or preset != "paper":
             given = sorted(settings) + ([f"preset={preset}"] if preset != "paper" else [])
             raise SpaceRLError(f"a resumed run keeps its configuration; do not pass {', '.join(given)}")
@@ -246,6 +261,8 @@ def train(
         if tensorboard is None:
             logging = read_run_file(run_dir).get("logging")
             tensorboard = logging.get("tensorboard", True) if isinstance(logging, dict) else True
+        if threads is not None and threads != cfg.torch_threads:
+            cfg = _with_threads(run_dir, cfg, threads)
     else:
         _refuse_unknown(settings)
         settings = {**preset_settings(preset, env, algo, settings), **settings}

@@ -27,6 +27,7 @@ after a crash produces exactly the rows an uninterrupted run would.
 from __future__ import annotations
 
 import os
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,6 +55,7 @@ from spacerl.critics import build_critic, numpy_values
 from spacerl.distributions import Distribution
 from spacerl.errors import SpaceRLError
 from spacerl.fisher import flat_grad, make_fisher_vector_product, make_gaussian_fisher_vector_product, supports_jvp_fisher
+from spacerl.heap import keep_freed_memory
 from spacerl.logger import RunLogger
 from spacerl.policies import Policy, policy_for_spaces
 from spacerl.rundir import CHECKPOINT, POLICY_FILE  # the run directory's names, re-exported
@@ -144,9 +146,11 @@ class ThreadPolicy:
         self.cores = usable_cores()
         self.decided = True
         self.last_load: float | None = None  # the others' load (cores) that decided the count
+        #: the count was asked for (the setting, or OMP_NUM_THREADS / MKL_NUM_THREADS), not decided here
+        self.explicit = bool(requested) or any(os.environ.get(v, "").strip() for v in THREAD_ENV_VARS)
         if requested:
             self.threads = int(requested)
-        elif any(os.environ.get(v, "").strip() for v in THREAD_ENV_VARS):
+        elif self.explicit:
             self.threads = torch.get_num_threads()
         else:
             self.threads = 1
@@ -211,6 +215,7 @@ class Trainer:
         self.cfg = cfg = config
         self.run_dir = Path(run_dir)
         self.threads = ThreadPolicy(cfg.torch_threads)
+        keep_freed_memory()  # large tensors reuse freed memory instead of faulting in fresh pages (spacerl.heap)
         self.device = torch.device(cfg.device)
         if self.device.type == "cuda" and not torch.cuda.is_available():
             raise SpaceRLError(f"device {cfg.device!r} asked for, but torch sees no CUDA device; use --set device=cpu")
@@ -254,8 +259,15 @@ class Trainer:
         if not path.exists():
             return
         self.state = RunState.from_dict(load_checkpoint(path, self.policy, self.critic, self.critic_opt), path)
-        if not self.cfg.torch_threads and self.state.torch_threads is not None:
-            self.threads.fix(self.state.torch_threads)  # the count the run was trained with: the same rows
+        recorded = self.state.torch_threads
+        if recorded is not None and not self.threads.explicit:
+            self.threads.fix(recorded)  # the count the run was trained with: the same rows
+        elif recorded is not None and recorded != self.threads.threads:
+            # an explicit request (the setting, OMP_NUM_THREADS) beats the record; said, because from
+            # here on the run's last bits differ from those of a run that kept one count throughout
+            print(f"spacerl: {self.run_dir.name}: torch threads {self.threads.threads} from update "
+                  f"{self.state.update + 1} (it was trained with {recorded}); large reductions' last bits, "
+                  f"and so the run's later numbers, differ from an uninterrupted run's", file=sys.stderr)
         self.logger.restore(self.state.update)
 
     def save(self) -> None:

@@ -1,5 +1,8 @@
 """The thread policy (issue 25 item 1): decided once per run from the load while it starts."""
 
+import dataclasses
+
+import pytest
 import torch
 
 import spacerl.trainer as trainer_mod
@@ -122,3 +125,75 @@ def test_the_count_is_recorded_and_a_resumed_run_keeps_it(tmp_path, monkeypatch)
     monkeypatch.setattr(ThreadPolicy, "fix", lambda self, n: (fixed.append(n), real_fix(self, n)))
     spacerl.train(run_dir=tmp_path / "r", resume=True, updates=2, progress=False)
     assert fixed == [state["torch_threads"]]
+
+
+
+def _recorded(run_dir):
+    import json
+
+    from safetensors import safe_open
+
+    with safe_open(str(run_dir / "checkpoint.safetensors"), "pt") as f:
+        state = json.loads(f.metadata()["spacerl"])["state"]
+    config = json.loads((run_dir / "config.json").read_text())["config"]
+    return state["torch_threads"], config["torch_threads"]
+
+
+def test_an_explicit_environment_beats_the_record_and_says_so(tmp_path, monkeypatch, capfd):
+    import spacerl
+
+    monkeypatch.setenv("OMP_NUM_THREADS", "2")
+    torch.set_num_threads(2)  # what torch does when it starts with OMP_NUM_THREADS=2
+    try:
+        spacerl.train("PointCircle", algo="trpo", run_dir=tmp_path / "r", updates=1, batch_size=400, progress=False)
+    finally:
+        torch.set_num_threads(1)
+    assert _recorded(tmp_path / "r") == (2, None)
+    capfd.readouterr()
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")
+    spacerl.train(run_dir=tmp_path / "r", resume=True, updates=2, progress=False)
+    assert _recorded(tmp_path / "r") == (1, None)
+    assert "torch threads 1 from update 2 (it was trained with 2)" in capfd.readouterr().err
+
+
+def test_a_resumed_run_takes_another_thread_count_and_records_it(tmp_path, monkeypatch, capfd):
+    import spacerl
+    from spacerl.errors import SpaceRLError
+
+    for v in trainer_mod.THREAD_ENV_VARS:
+        monkeypatch.delenv(v, raising=False)
+    run = tmp_path / "r"
+    spacerl.train("PointCircle", algo="trpo", run_dir=run, updates=1, batch_size=400, progress=False, torch_threads=2)
+    assert _recorded(run) == (2, 2)
+    capfd.readouterr()
+    spacerl.train(run_dir=run, resume=True, updates=2, progress=False, torch_threads=1)
+    assert _recorded(run) == (1, 1)  # config.json too: a later resume keeps the new count
+    assert "torch threads 1 from update 2 (it was trained with 2)" in capfd.readouterr().err
+    spacerl.train(run_dir=run, resume=True, updates=3, progress=False)
+    assert _recorded(run) == (1, 1) and "torch threads" not in capfd.readouterr().err
+    with pytest.raises(SpaceRLError, match="torch_threads must be a positive integer"):
+        spacerl.train(run_dir=run, resume=True, updates=4, progress=False, torch_threads=0)
+
+
+def test_a_sweep_follows_omp_num_threads_for_new_and_resumed_runs(tmp_path, monkeypatch, capfd):
+    from spacerl.experiments import runner
+    from spacerl.experiments.grids import expand
+
+    for v in trainer_mod.THREAD_ENV_VARS:
+        monkeypatch.delenv(v, raising=False)
+    monkeypatch.setattr(runner.os, "cpu_count", lambda: 4)
+    assert runner.threads_per_run(1) == 4
+    assert runner.threads_per_run(2) == 2
+    monkeypatch.setenv("OMP_NUM_THREADS", "1")  # results/chains.sh: two one-worker sweeps side by side
+    assert runner.threads_per_run(1) == 1
+    # a run a sweep started with two threads, resumed by a sweep at OMP_NUM_THREADS=1
+    spec = expand("fig12", ["PointCircle"], 1, updates=2, batch_size=400)[0]
+    out = tmp_path / "out"
+    first = dataclasses.replace(spec, updates=1)
+    assert runner.execute_run(dataclasses.asdict(first), str(out), 2)["status"] == "ran"
+    run = out / "runs" / spec.run_id
+    assert _recorded(run) == (2, 2)
+    assert runner.execute_run(dataclasses.asdict(spec), str(out), 2)["status"] == "resumed"
+    assert _recorded(run) == (1, 1)
+    # the notice goes to stderr, which is the run's log in a sweep's worker (pytest keeps sys.stderr here)
+    assert "torch threads 1 from update 2" in (run / "run.log").read_text() + capfd.readouterr().err

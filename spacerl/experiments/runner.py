@@ -157,8 +157,10 @@ def execute_run(spec: dict, out_dir: str, torch_threads: int = 1) -> dict:
                   f"{'resuming' if status == 'partial' else 'starting'} {spec_obj.run_id}", file=f)
             try:
                 if status == "partial":
+                    # the sweep's thread count only where the environment asks for one (OMP_NUM_THREADS):
+                    # otherwise the run keeps the count it was trained with, and so its exact numbers
                     spacerl.train(run_dir=run_dir, resume=True, updates=updates, progress=False,
-                                  on_update=lock.refresh)
+                                  on_update=lock.refresh, **_requested_threads())
                 else:
                     spacerl.train(spec_obj.task, run_dir=run_dir, updates=updates, progress=False,
                                   torch_threads=torch_threads, on_update=lock.refresh, **settings)
@@ -172,9 +174,27 @@ def execute_run(spec: dict, out_dir: str, torch_threads: int = 1) -> dict:
         lock.release()
 
 
+def _requested_threads() -> dict:
+    """``{"torch_threads": N}`` where OMP_NUM_THREADS (or MKL_NUM_THREADS) asks for N threads, else {}."""
+    from spacerl.trainer import THREAD_ENV_VARS
+
+    for var in THREAD_ENV_VARS:
+        value = os.environ.get(var, "").strip()
+        if value.isdigit() and int(value) > 0:
+            return {"torch_threads": int(value)}
+    return {}
+
+
 def threads_per_run(workers: int) -> int:
-    """Torch threads per run so that ``workers`` parallel runs share this machine's cores."""
-    return max(1, (os.cpu_count() or 1) // workers)
+    """Torch threads per run: what OMP_NUM_THREADS (or MKL_NUM_THREADS) asks for where it is set
+    (results/chains.sh runs two one-worker sweeps side by side at OMP_NUM_THREADS=1), else a share
+    of this machine's cores for each of ``workers`` parallel runs.
+
+    (The environment was once ignored here: two such sweeps ran two torch threads per run on two
+    cores, and OpenMP's barriers waiting on a descheduled thread made point gather's updates
+    10–80× slower whenever a third process ran, docs/benchmarks.md.)
+    """
+    return _requested_threads().get("torch_threads") or max(1, (os.cpu_count() or 1) // workers)
 
 
 def _progress(total: int, already: int, desc: str):
