@@ -14,11 +14,12 @@ took = keep_freed_memory()
 assert keep_freed_memory() is took  # once per process
 def faults():
     return resource.getrusage(resource.RUSAGE_SELF).ru_minflt
-for _ in range(2):  # 100 MB, written, then freed (glibc settles on the second time)
+for _ in range(4):  # 100 MB, written, then freed (glibc's heap settles within three times)
     x = torch.ones(25_000_000); del x
-before = faults()
-y = torch.ones(25_000_000)  # the same size again
-print(took, faults() - before)
+counts = []
+for _ in range(2):  # the same size again, twice: the most faults either took
+    before = faults(); x = torch.ones(25_000_000); counts.append(faults() - before); del x
+print(took, max(counts))
 """
 
 
