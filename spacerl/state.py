@@ -31,6 +31,8 @@ class RunState:
     baseline_return: float | None = None  # pre-training: J_R(π_B), measured once
     lam: float | None = None  # f-/d- variants: λ of this update's objective (key "lambda")
     torch_threads: int | None = None  # the thread count the run's updates use (kept on resume)
+    #: [first update, threads before, threads after] for each resume that changed the count (None: never)
+    thread_changes: list | None = None
 
     def to_dict(self) -> dict[str, Any]:
         """The checkpoint's JSON object (the optional keys only when set)."""
@@ -62,13 +64,20 @@ class RunState:
         # a count that is not a positive integer is ignored (the run decides its own again)
         values["torch_threads"] = threads if isinstance(threads, int) and not isinstance(threads, bool) \
             and threads > 0 else None
+        changes = data.get("thread_changes")
+        if changes is not None:
+            if not (isinstance(changes, list) and all(
+                    isinstance(c, list) and len(c) == 3 and all(isinstance(x, int) and not isinstance(x, bool) for x in c)
+                    for c in changes)):
+                raise SpaceRLError(f"{path}: corrupt training state (thread_changes={changes!r})")
+            values["thread_changes"] = changes
         return cls(**values)
 
 
 #: field → key in a checkpoint, where they differ
 _KEYS = {"lam": "lambda"}
 #: keys a checkpoint may lack (older ones, or an algorithm without them): left at their default
-_OPTIONAL = ("lam", "torch_threads")
+_OPTIONAL = ("lam", "torch_threads", "thread_changes")
 #: the accepted types of each field in a checkpoint
 _TYPES = {
     "update": (int,), "env_steps": (int,), "h_d": (int, float), "j_c_prev": (int, float, type(None)),

@@ -263,6 +263,8 @@ class Trainer:
         if recorded is not None and not self.threads.explicit:
             self.threads.fix(recorded)  # the count the run was trained with: the same rows
         elif recorded is not None and recorded != self.threads.threads:
+            change = [self.state.update + 1, recorded, self.threads.threads]
+            self.state.thread_changes = [*(self.state.thread_changes or []), change]  # in the next checkpoint
             # an explicit request (the setting, OMP_NUM_THREADS) beats the record; said, because from
             # here on the run's last bits differ from those of a run that kept one count throughout
             print(f"spacerl: {self.run_dir.name}: torch threads {self.threads.threads} from update "

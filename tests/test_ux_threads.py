@@ -128,6 +128,15 @@ def test_the_count_is_recorded_and_a_resumed_run_keeps_it(tmp_path, monkeypatch)
 
 
 
+def _state(run_dir):
+    import json
+
+    from safetensors import safe_open
+
+    with safe_open(str(run_dir / "checkpoint.safetensors"), "pt") as f:
+        return json.loads(f.metadata()["spacerl"])["state"]
+
+
 def _recorded(run_dir):
     import json
 
@@ -168,6 +177,7 @@ def test_a_resumed_run_takes_another_thread_count_and_records_it(tmp_path, monke
     capfd.readouterr()
     spacerl.train(run_dir=run, resume=True, updates=2, progress=False, torch_threads=1)
     assert _recorded(run) == (1, 1)  # config.json too: a later resume keeps the new count
+    assert _state(run)["thread_changes"] == [[2, 2, 1]]  # and the checkpoint says from where
     assert "torch threads 1 from update 2 (it was trained with 2)" in capfd.readouterr().err
     spacerl.train(run_dir=run, resume=True, updates=3, progress=False)
     assert _recorded(run) == (1, 1) and "torch threads" not in capfd.readouterr().err
@@ -197,3 +207,14 @@ def test_a_sweep_follows_omp_num_threads_for_new_and_resumed_runs(tmp_path, monk
     assert _recorded(run) == (1, 1)
     # the notice goes to stderr, which is the run's log in a sweep's worker (pytest keeps sys.stderr here)
     assert "torch threads 1 from update 2" in (run / "run.log").read_text() + capfd.readouterr().err
+
+
+def test_thread_changes_read_back_and_a_corrupt_record_is_refused():
+    from spacerl.errors import SpaceRLError
+    from spacerl.state import RunState
+
+    base = RunState(update=3, env_steps=30).to_dict()
+    assert "thread_changes" not in base  # older checkpoints and unchanged runs: no key
+    assert RunState.from_dict({**base, "thread_changes": [[2, 2, 1]]}).thread_changes == [[2, 2, 1]]
+    with pytest.raises(SpaceRLError, match="thread_changes"):
+        RunState.from_dict({**base, "thread_changes": [[2, "two", 1]]})
