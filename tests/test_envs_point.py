@@ -480,3 +480,29 @@ def test_render_rgb_array(env_cls):
     assert ((b > 150) & (r < 120)).any()  # the blue robot
     env.close()
     env.close()
+
+
+def test_the_sensor_kernel_equals_the_numpy_readings_bit_for_bit():
+    """The numba kernel against numpy's version: random states (all headings, objects on the sensor
+    range and at the span's edges), every copy and a selection of copies."""
+    from spacerl.envs.mujoco.gather import GatherTask
+
+    n = 300
+    task = GatherTask(n)
+    rng = np.random.default_rng(11)
+    task.reset_copies(np.arange(n), [np.random.default_rng(i) for i in range(n)])
+    qpos = np.column_stack([rng.uniform(-7, 7, (n, 2)), rng.uniform(-20, 20, n)])
+    task.robots.set_state(np.arange(n), qpos, np.zeros((n, 3)))
+    com, theta = task.robots.com[:, :2], task.robots.heading()
+    task.objects[:] = rng.uniform(-8, 8, task.objects.shape)
+    # some objects exactly at the sensor's range, some exactly on the span's edges (±π/2 from the heading)
+    task.objects[:50, 0] = com[:50] + 6.0 * np.column_stack([np.cos(theta[:50] + 0.3), np.sin(theta[:50] + 0.3)])
+    edge = theta[50:100] + np.where(np.arange(50) % 2, 0.5, -0.5) * math.pi
+    task.objects[50:100, 1] = com[50:100] + 2.0 * np.column_stack([np.cos(edge), np.sin(edge)])
+    task.alive[:] = rng.random(task.alive.shape) < 0.8
+    for idx in (None, np.array([3, 1, 250, 77])):
+        kernel, reference = task.sensor_readings(idx), task.numpy_sensor_readings(idx)
+        for got, want in zip(kernel, reference):
+            assert got.shape == want.shape and got.dtype == want.dtype
+            assert np.array_equal(got, want)
+    assert (task.sensor_readings()[0] > 0).mean() > 0.02  # the readings were not all zero

@@ -18,6 +18,7 @@ from __future__ import annotations
 import math
 
 import mujoco
+import numba as nb
 import numpy as np
 
 from spacerl.envs.mujoco.point import PointRobots
@@ -110,7 +111,22 @@ class GatherTask(RobotTask):
         return reward, cost, terminated
 
     def sensor_readings(self, idx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
-        """Apple and bomb readings ``(n, n_bins)`` each, of the copies ``idx`` (all when ``None``)."""
+        """Apple and bomb readings ``(n, n_bins)`` each, of the copies ``idx`` (all when ``None``).
+
+        A numba loop over the copies and objects (:func:`_sensor_kernel`), equal bit for bit to
+        :meth:`numpy_sensor_readings` (tests/test_gather.py); it was 6 % of ant gather's sampling
+        as some twenty small numpy calls per step (issue 24).
+        """
+        sel = slice(None) if idx is None else idx
+        com = self.robots.com[sel]
+        theta = self.robots.heading(idx)
+        readings = np.zeros((len(com), 2 * self.n_bins))
+        _sensor_kernel(com, theta, self.objects[sel], self.alive[sel], self.n_apples, self.n_bins,
+                       self.sensor_range, self.sensor_span, readings)
+        return readings[:, : self.n_bins], readings[:, self.n_bins :]
+
+    def numpy_sensor_readings(self, idx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`sensor_readings` in numpy, the reference the kernel is tested against."""
         sel = slice(None) if idx is None else idx
         com = self.robots.com[sel]
         theta = self.robots.heading(idx)
@@ -144,6 +160,32 @@ class GatherTask(RobotTask):
             ox, oy = self.objects[i, k]
             rgba = (0.1, 0.85, 0.2, 1.0) if k < self.n_apples else (0.9, 0.1, 0.1, 1.0)
             add_scene_geom(scene, sphere, (0.4, 0.4, 0.4), (ox, oy, 0.4), rgba)
+
+
+@nb.njit(cache=True, nogil=True)
+def _sensor_kernel(com, theta, objects, alive, n_apples, n_bins, sensor_range, sensor_span, out):  # pragma: no cover - compiled
+    """:meth:`GatherTask.numpy_sensor_readings` as a loop: the same operations on the same values
+    (numba's float ``%`` is Python's, which numpy's ``mod`` is too: ``fmod``, plus the divisor when
+    the remainder's sign differs from it)."""
+    two_pi = 2.0 * math.pi
+    half = 0.5 * sensor_span
+    width = sensor_span / n_bins
+    for i in range(objects.shape[0]):
+        for k in range(objects.shape[1]):
+            if not alive[i, k]:
+                continue
+            dx = objects[i, k, 0] - com[i, 0]
+            dy = objects[i, k, 1] - com[i, 1]
+            dist = math.sqrt(dx * dx + dy * dy)
+            angle = (math.atan2(dy, dx) - theta[i]) % two_pi  # Python's float mod, as numpy's
+            if angle > math.pi:
+                angle -= two_pi
+            if dist <= sensor_range and abs(angle) <= half:
+                b = min(int((angle + half) / width), n_bins - 1)
+                j = b if k < n_apples else n_bins + b
+                value = 1.0 - dist / sensor_range
+                if value > out[i, j]:
+                    out[i, j] = value
 
 
 class PointGatherVecEnv(RobotTaskVecEnv):
