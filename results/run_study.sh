@@ -57,7 +57,9 @@ stage() {
          done ;;
     # issue 27's central comparison on both ants before their learning and fig11 runs (seeds 0-2 of every
     # task first): AntCircle, then AntGather; the `ant` stage skips these runs
-    ant-central) for task in AntCircle AntGather; do central "$task" ${ANT_SET:+--set "$ANT_SET"}; done ;;
+    ant-central) stage antcircle-central; stage antgather-central ;;
+    antcircle-central) central AntCircle ${ANT_SET:+--set "$ANT_SET"} ;;
+    antgather-central) central AntGather ${ANT_SET:+--set "$ANT_SET"} ;;
     car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study; central CarRacing
                 $E fig11 --tasks CarRacing --seeds 3 $W --out results/study ;;
     # issue 28's selection (results/RESULTS.md: the protocol, fixed before its runs; scripts/select_candidates.py
@@ -79,4 +81,4 @@ stage() {
   esac
 }
 run_stages "point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing grid-probe" \
-  "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central ant car-racing selection-points selection-ant held-out" "$@"
+  "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant car-racing selection-points selection-ant held-out" "$@"
