@@ -341,6 +341,11 @@ def test_heading_is_the_yaw_of_the_rotated_x_axis():
     # a pure yaw is recovered exactly (mod 2π); the roll about x does not change it
     np.testing.assert_allclose(np.angle(np.exp(1j * (heading - yaw))), 0.0, atol=1e-12)
     np.testing.assert_allclose(robots.heading(np.array([3, 1])), heading[[3, 1]])
+    # the numba kernel is numpy's formula bit for bit (all copies, a selection, random quaternions)
+    assert np.array_equal(heading, robots.numpy_heading())
+    assert np.array_equal(robots.heading(np.array([3, 1, 150])), robots.numpy_heading(np.array([3, 1, 150])))
+    robots.qpos[:, 3:7] = rng.normal(size=(n, 4))
+    assert np.array_equal(robots.heading(), robots.numpy_heading())
 
 
 def test_heading_follows_a_turning_ant():
@@ -368,6 +373,24 @@ def test_fall_rule(backend):
     qpos[:, 2] = z
     robots.set_state(np.arange(6), qpos, np.zeros((6, 14)))
     np.testing.assert_array_equal(robots.fallen(), [False, False, False, True, True, False])
+
+
+def test_the_fall_kernel_equals_the_numpy_rule():
+    """The numba fall test against numpy's on states at, inside and outside the height range, with
+    non-finite positions or velocities and diverged copies."""
+    n = 12
+    robots = AntRobots(n)
+    qpos = np.tile(INIT, (n, 1))
+    qpos[:, 2] = [0.2, 1.0, 0.1999, 1.0001, 0.5, 0.5, 0.5, 0.5, np.nan, 0.5, 0.7, 0.3]
+    robots.set_state(np.arange(n), qpos, np.zeros((n, 14)))
+    robots.qpos[5, 7] = np.inf
+    robots.qvel[6, 3] = np.nan
+    robots.qvel[9, 13] = -np.inf
+    robots._diverged[7] = True
+    got, want = robots.fallen(), robots.numpy_fallen()
+    assert got.dtype == want.dtype == bool
+    np.testing.assert_array_equal(got, want)
+    np.testing.assert_array_equal(got, [False, False, True, True, False, True, True, True, True, True, False, False])
 
 
 @pytest.mark.parametrize("backend", BACKENDS)

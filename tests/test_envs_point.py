@@ -506,3 +506,60 @@ def test_the_sensor_kernel_equals_the_numpy_readings_bit_for_bit():
             assert got.shape == want.shape and got.dtype == want.dtype
             assert np.array_equal(got, want)
     assert (task.sensor_readings()[0] > 0).mean() > 0.02  # the readings were not all zero
+
+
+def test_the_catch_kernel_equals_the_numpy_catch_bit_for_bit():
+    """The numba catch test against numpy's: random states with objects inside, outside and exactly
+    at the catch range, some already gone; the same rewards, costs, objects left and survivors."""
+    from spacerl.envs.mujoco.gather import GatherTask
+
+    n = 400
+    rng = np.random.default_rng(5)
+    qpos = np.column_stack([rng.uniform(-5, 5, (n, 2)), rng.uniform(-3, 3, n)])
+    tasks = []
+    for _ in range(2):
+        task = GatherTask(n)
+        task.reset_copies(np.arange(n), [np.random.default_rng(i) for i in range(n)])
+        task.robots.set_state(np.arange(n), qpos, np.zeros((n, 3)))
+        tasks.append(task)
+    com = tasks[0].robots.com[:, :2]
+    objects = com[:, None, :] + rng.uniform(-1.6, 1.6, tasks[0].objects.shape)
+    angle = rng.uniform(-math.pi, math.pi, n)
+    objects[:, 0] = com + np.column_stack([np.cos(angle), np.sin(angle)])  # on the range, up to rounding
+    objects[:100, 1] = com[:100] + [1.0, 0.0]  # exactly at the range: not caught (d² < r² is strict)
+    alive = rng.random(tasks[0].alive.shape) < 0.8
+    alive[:20] = False  # nothing left to catch
+    for task in tasks:
+        task.objects[:], task.alive[:] = objects, alive
+    got, want = tasks[0].catch(), tasks[1].numpy_catch()
+    for g, w in zip(got, want):
+        assert g.dtype == w.dtype and np.array_equal(g, w)
+    assert np.array_equal(tasks[0].alive, tasks[1].alive)
+    assert 0 < (got[0] > 0).sum() and 0 < (got[1] > 0).sum()  # apples and bombs were caught
+    assert not got[2][:20].any() and got[2][20:].any()
+
+
+def test_actions_are_clipped_as_numpy_clips_them():
+    """The numba clip against np.clip, signed zeros and the bounds themselves included."""
+    from spacerl.envs.mujoco.point import PointRobots
+
+    robots = PointRobots(6)
+    lo, hi = robots.action_low, robots.action_high
+    rng = np.random.default_rng(0)
+    a = rng.uniform(-3, 3, (6, 2)) * (hi - lo)
+    a[0] = [-0.0, 0.0]
+    a[1] = lo
+    a[2] = hi
+    a[3] = [np.nextafter(hi[0], 0), np.nextafter(lo[1], 0)]
+    got = robots.clip_actions(a)
+    want = np.clip(a, lo, hi)
+    assert np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
+    assert np.array_equal(robots.clip_actions(a.ravel()), want)
+    # bounds at a signed zero, where a tie shows which value is kept (numpy's clip of a 2-d array: the bound's)
+    robots.action_low, robots.action_high = np.array([0.0, -1.0]), np.array([1.0, -0.0])
+    z = np.array([[-0.0, 0.0], [0.0, -0.0], [-0.0, -0.0], [0.0, 0.0], [-0.5, 0.5], [2.0, -2.0]])
+    got, want = robots.clip_actions(z), np.clip(z, robots.action_low, robots.action_high)
+    assert np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
+    a[4, 1] = np.nan
+    with pytest.raises(ValueError, match="non-finite action for copy 4"):
+        robots.clip_actions(a)

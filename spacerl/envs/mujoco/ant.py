@@ -35,7 +35,10 @@ slice of per-copy ``MjData`` (mujoco releases the GIL). Both give, bit for bit, 
 
 from __future__ import annotations
 
+import math
+
 import mujoco
+import numba as nb
 import numpy as np
 
 from spacerl.envs.mujoco.ant_kinematics import SubtreeCom
@@ -181,10 +184,25 @@ class AntRobots(Robots):
         quaternion component instead; see docs/specification.md §7, D25.)
         """
         q = self.qpos[:, 3:7] if idx is None else self.qpos[idx, 3:7]
+        out = np.empty(len(q))
+        _yaw_kernel(q, out)  # numpy's six calls cost 10 µs a step for 20 copies (issue 24)
+        return out
+
+    def numpy_heading(self, idx: np.ndarray | None = None) -> np.ndarray:
+        """:meth:`heading` in numpy, the reference the kernel is tested against."""
+        q = self.qpos[:, 3:7] if idx is None else self.qpos[idx, 3:7]
         w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
         return np.arctan2(2.0 * (x * y + w * z), w * w + x * x - y * y - z * z)
 
     def fallen(self) -> np.ndarray:
+        """Diverged, non-finite or with the torso outside ``_Z_RANGE``: one numba loop
+        (:func:`_fallen_kernel`, four numpy calls before, issue 24), tested equal to :meth:`numpy_fallen`."""
+        out = np.empty(self.num_envs, dtype=bool)
+        _fallen_kernel(self.qpos, self.qvel, self._diverged, _Z_RANGE[0], _Z_RANGE[1], out)
+        return out
+
+    def numpy_fallen(self) -> np.ndarray:
+        """:meth:`fallen` in numpy, the reference the kernel is tested against."""
         z = self.qpos[:, 2]
         lo, hi = _Z_RANGE
         finite = np.isfinite(self.qpos).all(axis=1) & np.isfinite(self.qvel).all(axis=1)
@@ -252,3 +270,28 @@ class AntGatherVecEnv(RobotTaskVecEnv):
 
 #: AntGather as a ``gymnasium.Env`` (registered as ``spacerl/AntGather-v0``)
 AntGatherEnv = single_env(AntGatherVecEnv)
+
+
+@nb.njit(cache=True, nogil=True)
+def _fallen_kernel(qpos, qvel, diverged, lo, hi, out):  # pragma: no cover - compiled
+    """:meth:`AntRobots.numpy_fallen` per copy (a NaN height fails both comparisons, as in numpy)."""
+    for i in range(qpos.shape[0]):
+        f = diverged[i]
+        for j in range(qpos.shape[1]):
+            if not math.isfinite(qpos[i, j]):
+                f = True
+        for j in range(qvel.shape[1]):
+            if not math.isfinite(qvel[i, j]):
+                f = True
+        z = qpos[i, 2]
+        if not (z >= lo and z <= hi):
+            f = True
+        out[i] = f
+
+
+@nb.njit(cache=True, nogil=True)
+def _yaw_kernel(q, out):  # pragma: no cover - compiled
+    """:meth:`AntRobots.numpy_heading` per copy: the same products and sums in numpy's order."""
+    for i in range(q.shape[0]):
+        w, x, y, z = q[i, 0], q[i, 1], q[i, 2], q[i, 3]
+        out[i] = math.atan2(2.0 * (x * y + w * z), w * w + x * x - y * y - z * z)

@@ -97,18 +97,37 @@ class GatherTask(RobotTask):
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         robots = self.robots
         robots.step(robots.clip_actions(actions, self.name))
-        xy = robots.com[:, None, :2]
+        reward, cost, remaining = self.catch()
+        fallen = robots.fallen()
+        if self.fall_reward and fallen.any():
+            reward = reward + self.fall_reward * fallen
+        terminated = ~remaining | fallen
+        return reward, cost, terminated
+
+    def catch(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Catch the objects within ``catch_range`` of each torso (they disappear); returns the
+        step's reward and cost and whether any object is left, each ``(num_envs,)``.
+
+        One numba loop (:func:`_catch_kernel`), equal bit for bit to :meth:`numpy_catch`
+        (tests/test_envs_point.py): as numpy it was about 40 µs of some ten small calls per
+        step, a tenth of ant gather's overhead beyond the physics (issue 24).
+        """
+        n = self.num_envs
+        reward, cost, remaining = np.empty(n), np.empty(n), np.empty(n, dtype=bool)
+        _catch_kernel(self.robots.com, self.objects, self.alive, self.catch_range ** 2, self.n_apples,
+                      self.apple_reward, self.bomb_cost, reward, cost, remaining)
+        return reward, cost, remaining
+
+    def numpy_catch(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`catch` in numpy, the reference the kernel is tested against."""
+        xy = self.robots.com[:, None, :2]
         d2 = ((self.objects - xy) ** 2).sum(axis=2)
         caught = self.alive & (d2 < self.catch_range ** 2)
         self.alive &= ~caught
         na = self.n_apples
         reward = self.apple_reward * caught[:, :na].sum(axis=1)
         cost = self.bomb_cost * caught[:, na:].sum(axis=1)
-        fallen = robots.fallen()
-        if self.fall_reward and fallen.any():
-            reward = reward + self.fall_reward * fallen
-        terminated = ~self.alive.any(axis=1) | fallen
-        return reward, cost, terminated
+        return reward, cost, self.alive.any(axis=1)
 
     def sensor_readings(self, idx: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
         """Apple and bomb readings ``(n, n_bins)`` each, of the copies ``idx`` (all when ``None``).
@@ -186,6 +205,33 @@ def _sensor_kernel(com, theta, objects, alive, n_apples, n_bins, sensor_range, s
                 value = 1.0 - dist / sensor_range
                 if value > out[i, j]:
                     out[i, j] = value
+
+
+@nb.njit(cache=True, nogil=True)
+def _catch_kernel(com, objects, alive, catch_r2, n_apples, apple_reward, bomb_cost,
+                  reward, cost, remaining):  # pragma: no cover - compiled
+    """:meth:`GatherTask.numpy_catch` as a loop: the squared distance summed in numpy's order
+    (dx², then + dy²), the counts times the reward and the cost as numpy multiplies them."""
+    for i in range(objects.shape[0]):
+        apples = 0
+        bombs = 0
+        left = False
+        for k in range(objects.shape[1]):
+            if not alive[i, k]:
+                continue
+            dx = objects[i, k, 0] - com[i, 0]
+            dy = objects[i, k, 1] - com[i, 1]
+            if dx * dx + dy * dy < catch_r2:
+                alive[i, k] = False
+                if k < n_apples:
+                    apples += 1
+                else:
+                    bombs += 1
+            else:
+                left = True
+        reward[i] = apple_reward * apples
+        cost[i] = bomb_cost * bombs
+        remaining[i] = left
 
 
 class PointGatherVecEnv(RobotTaskVecEnv):

@@ -15,9 +15,11 @@ vectorised environment controls every random number from its per-episode seeds.
 
 from __future__ import annotations
 
+import math
 from typing import ClassVar
 
 import mujoco
+import numba as nb
 import numpy as np
 
 __all__ = ["Robots"]
@@ -93,7 +95,24 @@ class Robots:
             if a.shape != (n * k,):
                 raise ValueError(f"{what}: expected actions of shape ({n}, {k}), got {a.shape}")
             a = a.reshape(n, k)
-        if not np.isfinite(a).all():
-            bad = np.flatnonzero(~np.isfinite(a).all(axis=1))
-            raise ValueError(f"{what}: non-finite action for copy {int(bad[0])}: {a[bad[0]].tolist()}")
-        return np.clip(a, self.action_low, self.action_high)
+        out = np.empty_like(a)
+        bad = _finite_clip(a, self.action_low, self.action_high, out)
+        if bad >= 0:
+            raise ValueError(f"{what}: non-finite action for copy {bad}: {a[bad].tolist()}")
+        return out
+
+
+@nb.njit(cache=True, nogil=True)
+def _finite_clip(a, low, high, out):  # pragma: no cover - compiled
+    """``out = np.clip(a, low, high)`` row by row, unless a row has a non-finite value: then the
+    first such row's index (else −1). A tie goes to the bound, as numpy's clip of a 2-d array by 1-d
+    bounds does (only a signed zero can tell); one loop instead of five numpy calls per step (issue 24)."""
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            if not math.isfinite(a[i, j]):
+                return i
+    for i in range(a.shape[0]):
+        for j in range(a.shape[1]):
+            v = a[i, j] if a[i, j] > low[j] else low[j]
+            out[i, j] = v if v < high[j] else high[j]
+    return -1
