@@ -60,8 +60,11 @@ stage() {
     ant-central) stage antcircle-central; stage antgather-central ;;
     antcircle-central) central AntCircle ${ANT_SET:+--set "$ANT_SET"} ;;
     antgather-central) central AntGather ${ANT_SET:+--set "$ANT_SET"} ;;
-    car-racing) $E learning --tasks CarRacing --seeds 3 $W --out results/study; central CarRacing
+    car-racing) stage carracing-central; $E learning --tasks CarRacing --seeds 3 $W --out results/study
                 $E fig11 --tasks CarRacing --seeds 3 $W --out results/study ;;
+    # issue 27's central comparison on car-racing alone (its PCPO runs are the learning grid's), before
+    # its TRPO and fig11 runs: each car-racing run is about 2 hours at one thread (docs/benchmarks.md)
+    carracing-central) central CarRacing ;;
     # issue 28's selection (results/RESULTS.md: the protocol, fixed before its runs; scripts/select_candidates.py
     # ranks by it). Stage 1: every candidate on the point tasks, seeds 0-2
     selection-points) $E candidates --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
@@ -81,4 +84,4 @@ stage() {
   esac
 }
 run_stages "point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing grid-probe" \
-  "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant car-racing selection-points selection-ant held-out" "$@"
+  "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant car-racing carracing-central selection-points selection-ant held-out" "$@"
