@@ -80,8 +80,15 @@ stage() {
               $E candidates --tasks Grid,Bottleneck,CarRacing --methods "paper,$best" --first-seed 10 --seeds 3 $W --out results/study
               $E learning --tasks AntGather --methods pcpo --first-seed 10 --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study
               $E candidates --tasks AntGather --methods "paper,$best" --first-seed 10 --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study ;;
+    # issue 27's seeds 3-4 of the central comparison on all seven tasks, once seeds 0-2 are in (--seeds 5
+    # skips the finished seeds 0-2 and draws each figure with all five); the cheap tasks first
+    central-seeds34) for task in PointCircle PointGather Bottleneck Grid AntGather AntCircle; do
+                       case "$task" in Ant*) central "$task" --seeds 5 ${ANT_SET:+--set "$ANT_SET"} ;;
+                                       *) central "$task" --seeds 5 ;; esac
+                     done
+                     central CarRacing --seeds 5 ;;
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
 run_stages "point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing grid-probe" \
-  "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant car-racing carracing-central selection-points selection-ant held-out" "$@"
+  "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
