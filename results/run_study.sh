@@ -33,6 +33,11 @@ stage() {
     # the first 200 updates of results/paper's PCPO runs (the same ids, the same seeds and batch);
     # scripts/claims.py --budget-question reads them there.
     pc-batch) echo "pc-batch: answered by the first 200 updates of results/paper/runs/PointCircle-pcpo-s{0,1,2}-*" ;;
+    # issue 26's open question on the ant: does PCPO at the CPO paper's delta 1e-2 earn reward again once
+    # J_C sits at h_C, given more updates? Seed 0's probe extended from Table 1's 2,500 updates to 5,000
+    # (the same run id: a run's id leaves out its number of updates), a labelled variant
+    ant-probe-long) $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set delta=0.01 --updates 5000 \
+                      --out results/study ;;
     # issue 27: SPACE (pi_B^cost) against PCPO, dynamic against fixed h_D, seeds 0-2
     point-space) central PointCircle,PointGather ;;
     bottleneck) $E learning --tasks Bottleneck --seeds 3 $W --out results/study; central Bottleneck ;;
@@ -91,4 +96,4 @@ stage() {
   esac
 }
 run_stages "point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing grid-probe" \
-  "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
+  "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
