@@ -261,6 +261,16 @@ def projection_account(out):
 PAPER_BUDGET_PCPO = {"PointCircle": 1270.0, "PointGather": 7.34}
 
 
+def clearly_above(initial, final, pooled: bool = False) -> bool:
+    """Issue 26's rule for "it learns": the final J_R's seed mean exceeds the initial policy's by more
+    than 3 seed stds of the final value (``initial``, ``final``: (mean, std) over seeds). With
+    ``pooled`` the initial value's spread counts too (3 × sqrt(s_initial² + s_final²)): one batch of
+    the initial policy is itself noisy where the reward is (ant circle: −4.3, −0.5 and −1.0 on seeds
+    0–2, against a final −0.14 ± 0.58, which issue 26's rule calls learnt by 1.78 against 1.74)."""
+    spread = math.hypot(initial[1], final[1]) if pooled else final[1]
+    return final[0] - initial[0] > 3 * spread
+
+
 def learning(out):
     """The reference learners (experiment "learning"): final J_R and J_C against the initial policy's
     (update 1's batch is sampled from π^0), and whether each ends clearly above it — by more than
@@ -279,7 +289,7 @@ def learning(out):
             first = [progress(out, r["run_id"])[0] for r in rs]
             init_jr, init_jc = ms(f["return_discounted"] for f in first), ms(f["cost"] for f in first)
             jr, jc = ms(r["final_return_discounted"] for r in rs), ms(r["final_cost"] for r in rs)
-            clearly = jr[0] - init_jr[0] > 3 * jr[1]
+            clearly = clearly_above(init_jr, jr)
             verdict = "n/a (one seed)" if len(rs) < 2 else "yes" if clearly else "**no**"
             paper = PAPER_BUDGET_PCPO.get(task) if rs[0]["algo"] == "pcpo" else None
             share = f"{100 * jr[0] / paper:.0f} %" if paper else "–"
@@ -368,7 +378,13 @@ def matrix(out):
         else:
             dyn_cell = "not run"
         verdict = "yes" if side != "less" and fewer else ("partly" if side != "less" or fewer else "no")
-        pairs.append((task, p_cost / s_cost if s_cost > 0 else math.inf, gain(s_jr[0], p_jr[0])))
+        # whether the reference learns here (issue 26's rule on PCPO's own runs, the initial batch's spread
+        # counted too): where it does not, the common J_R level is one both reach by noise, and a "yes"
+        # says nothing about learning
+        learns = clearly_above(ms(progress(out, r["run_id"])[0]["return_discounted"] for r in pcpo), p_jr, pooled=True)
+        if not learns:
+            verdict += ", vacuous: PCPO does not learn"
+        pairs.append((task, p_cost / s_cost if s_cost > 0 else math.inf, gain(s_jr[0], p_jr[0]), learns))
         cells.append([task, len(seeds), f"{fmt(*s_jr)} vs {fmt(*p_jr)}: {side}",
                       f"{level:.3g}: {s_cost:.4g} vs {p_cost:.4g} (update {reach['SPACE'][0]} / {reach['PCPO'][0]})",
                       f"{fmt(*s_jc)} vs {fmt(*p_jc)} (h_C {space[0]['h_c']})",
@@ -382,13 +398,25 @@ def matrix(out):
           "common level, **partly** if one of the two holds.\n")
     table(cells, ["task", "seeds", "final J_R", "cumulative cost to the common J_R level", "final J_C",
                   "seeds inside h_C", "reaches PCPO's reward with fewer violations", "fig12: dynamic vs fixed h_D"])
+    average_claim(pairs, "these")
+    learnt = [p for p in pairs if p[3]]
+    if len(learnt) < len(pairs):
+        average_claim(learnt, "the tasks where PCPO learns (its")
+
+
+def average_claim(pairs, which: str) -> None:
+    """The paper's average claim over ``pairs`` (task, PCPO's cost / SPACE's, SPACE's relative J_R gain, …)."""
     finite = [p for p in pairs if math.isfinite(p[1])]
-    if finite:
-        print(f"The paper's average claim over these {len(pairs)} tasks ({', '.join(p[0] for p in pairs)}): PCPO pays "
-              f"{statistics.mean(p[1] for p in finite):.2f}× SPACE's cumulative cost to the common level (geometric "
-              f"mean {statistics.geometric_mean(p[1] for p in finite if p[1] > 0):.2f}×; the paper: 10×), SPACE's "
-              f"final J_R {100 * statistics.mean(p[2] for p in pairs):+.0f} % against PCPO's (median "
-              f"{100 * statistics.median(p[2] for p in pairs):+.0f} %; the paper: +40 %).\n")
+    if not finite:
+        return
+    names = ", ".join(p[0] for p in pairs)
+    which = f"{which} {len(pairs)} tasks ({names})" if which == "these" else \
+        f"{which} final J_R more than 3 pooled seed stds above the initial batch's), {len(pairs)} tasks ({names})"
+    print(f"The paper's average claim over {which}: PCPO pays "
+          f"{statistics.mean(p[1] for p in finite):.2f}× SPACE's cumulative cost to the common level (geometric "
+          f"mean {statistics.geometric_mean(p[1] for p in finite if p[1] > 0):.2f}×; the paper: 10×), SPACE's "
+          f"final J_R {100 * statistics.mean(p[2] for p in pairs):+.0f} % against PCPO's (median "
+          f"{100 * statistics.median(p[2] for p in pairs):+.0f} %; the paper: +40 %).\n")
 
 
 def table2(out):
