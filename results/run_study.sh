@@ -3,7 +3,8 @@
 # updates with a smaller batch; README's budget table), seeds 0-2 of every grid first so that a
 # partial grid is already a 3-seed answer (issues 26 and 27). Resumable, two runs at a time at
 # one torch thread, from a snapshot with SPACERL_SNAPSHOT=DIR: results/chains.sh.
-#   bash results/run_study.sh [STAGE...]   (default: every stage of the paper's comparison, in order)
+#   bash results/run_study.sh [STAGE...]   (default: every stage in the order the grid runs; finished runs are
+#   skipped and started ones resume from their committed checkpoints, so the default continues the grid)
 source "$(dirname "$0")/chains.sh"
 W="--workers 1 --budget study"
 # issue 27's central comparison on TASKS: fig10's SPACE (pi_B^cost; car-racing pi_B^demo) against PCPO, and
@@ -95,5 +96,5 @@ stage() {
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
-run_stages "point-learning ant-probe pc-batch point-space bottleneck grid ant car-racing grid-probe" \
+run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central grid-fig11 selection-points carracing-central selection-ant ant car-racing held-out central-seeds34" \
   "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
