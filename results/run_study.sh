@@ -96,5 +96,5 @@ stage() {
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
-run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central grid-fig11 selection-points carracing-central selection-ant ant car-racing held-out central-seeds34" \
+run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
   "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"

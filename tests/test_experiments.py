@@ -270,9 +270,29 @@ def test_a_subset_of_a_figure_keeps_the_other_methods_and_seeds_in_the_summary(t
     part = "spacerl experiment fig10 --tasks AntGather --methods space,pcpo --seeds 1 --first-seed 4 --out x"
     commands.write_text(full + "\n")
     text = _merge_commands(commands, "fig10", part)
-    assert text.splitlines() == [full, part]
+    assert sorted(text.splitlines()) == sorted([full, part])
     commands.write_text(text)
     assert _merge_commands(commands, "fig10", part.replace("--seeds 1", "--seeds 2")).count("--first-seed 4") == 1
+
+
+def test_commands_keep_an_extension_and_a_stable_order(tmp_path):
+    """A run extended by ``--updates N`` keeps the command that extended it when the shorter call is
+    run again (both lines stay: together they reproduce the run), and the file's order does not
+    depend on the order the calls ran in, so a resumed chain does not rewrite it."""
+    from spacerl.experiments.report import _merge_commands
+
+    commands = tmp_path / "commands.txt"
+    base = "spacerl experiment learning --tasks AntCircle --methods pcpo --seeds 1 --set delta=0.01 --out x"
+    longer = base.replace("--out x", "--updates 5000 --out x")
+    other = "spacerl experiment learning --tasks Grid --seeds 3 --out x"
+    orders = []
+    for calls in ((base, longer, other, base), (other, longer, base)):
+        commands.unlink(missing_ok=True)
+        for call in calls:
+            commands.write_text(_merge_commands(commands, "learning", call))
+        orders.append(commands.read_text())
+    assert orders[0] == orders[1]
+    assert longer in orders[0].splitlines() and base in orders[0].splitlines()
 
 
 def test_options_grid_and_methods_filter(capsys, tmp_path):

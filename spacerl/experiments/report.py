@@ -96,7 +96,7 @@ def _merge_summary(path: Path, rows: list[dict]) -> list[dict]:
 
 
 def _command_key(line: str) -> tuple:
-    """(experiment, --tasks, --methods, --first-seed, the --set values) of a recorded command line: the
+    """(experiment, --tasks, --methods, --first-seed, the --set values, --updates) of a recorded command line: the
     part of the grid it ran (a call on other methods, seeds or settings of the same figure is another line)."""
     words = line.split()
 
@@ -104,7 +104,9 @@ def _command_key(line: str) -> tuple:
         return words[words.index(name) + 1] if name in words[:-1] else ""
 
     sets = tuple(words[i + 1] for i, w in enumerate(words[:-1]) if w == "--set")  # a budget variant is its own part
-    return (words[2:3] or [""])[0], option("--tasks"), option("--methods"), option("--first-seed"), sets
+    # --updates too: a run extended beyond its budget's updates keeps the command that extended it
+    return ((words[2:3] or [""])[0], option("--tasks"), option("--methods"), option("--first-seed"), sets,
+            option("--updates"))
 
 
 def _merge_commands(path: Path, name: str, command: str) -> str:
@@ -116,7 +118,8 @@ def _merge_commands(path: Path, name: str, command: str) -> str:
     if command:
         keep.append(command)
     order = {n: i for i, n in enumerate(EXPERIMENTS)}
-    keep.sort(key=lambda ln: order.get((ln.split()[2:3] or [""])[0], len(order)))
+    # sorted within each experiment too, so a resumed chain's calls in another order leave the file as it was
+    keep.sort(key=lambda ln: (order.get((ln.split()[2:3] or [""])[0], len(order)), ln))
     return "\n".join(keep) + "\n"
 
 
