@@ -39,6 +39,13 @@ stage() {
     # (the same run id: a run's id leaves out its number of updates), a labelled variant
     ant-probe-long) $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set delta=0.01 --updates 5000 \
                       --out results/study ;;
+    # what ant circle's PCPO would need (issue 26): its runs meet h_C by falling early (a fall ends the episode at no
+    # price: RESULTS.md, "How the ants' episodes end"); a labelled variant with ant gather's -10 for a fall, seed 0,
+    # at Table 1's delta and at 1e-2 (run ids "-fall_reward-10-")
+    ant-fall-probe) $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set 'env_kwargs={"fall_reward": -10}' \
+                      --out results/study
+                    $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set delta=0.01 \
+                      --set 'env_kwargs={"fall_reward": -10}' --out results/study ;;
     # issue 27: SPACE (pi_B^cost) against PCPO, dynamic against fixed h_D, seeds 0-2
     point-space) central PointCircle,PointGather ;;
     bottleneck) $E learning --tasks Bottleneck --seeds 3 $W --out results/study; central Bottleneck ;;
@@ -96,5 +103,5 @@ stage() {
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
-run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
-  "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
+run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central ant-fall-probe carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
+  "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant-fall-probe ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"

@@ -547,6 +547,22 @@ def test_a_fall_ends_the_episode(vec_cls):
     np.testing.assert_array_equal(step.obs[[0, 3]], step.final_obs[[0, 3]])
 
 
+def test_ant_circle_fall_reward_is_an_option_off_by_default():
+    """``fall_reward`` (a labelled variant beyond the specification, whose ant circle has none) adds
+    its value to the reward of a step that ends in a fall, as on ant gather; by default it is 0."""
+    steps = []
+    for kwargs in ({}, {"fall_reward": -10.0}):
+        env = AntCircleVecEnv(4, **kwargs)
+        env.reset([0, 1, 2, 3])
+        for i, z in enumerate([0.55, 0.15, 1.3, 0.55]):
+            place(env.task, i, 0.3 * i - 4.9, -4.9, z=z)
+        steps.append(env.step(np.zeros((4, 8))))
+    np.testing.assert_array_equal(steps[0].terminated, [False, True, True, False])
+    np.testing.assert_array_equal(steps[1].terminated, steps[0].terminated)
+    np.testing.assert_allclose(steps[1].reward - steps[0].reward, [0.0, -10.0, -10.0, 0.0], atol=1e-12)
+    np.testing.assert_array_equal(steps[1].cost, steps[0].cost)
+
+
 def test_ant_gather_objects_rewards_and_costs():
     env = AntGatherVecEnv(300)
     obs = env.reset(list(range(300)))

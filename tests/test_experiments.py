@@ -664,3 +664,21 @@ def test_a_budget_variant_writes_its_own_figure(tmp_path):
     assert main([*common, "--set", "delta=0.01"]) == 0
     assert (tmp_path / "learning_PointCircle_delta0.01.png").is_file()
     assert plain.stat().st_mtime_ns == stamp
+
+
+def test_an_environment_variant_names_its_runs_and_figures_readably():
+    """A variant that sets the environment's keywords (``--set env_kwargs={...}``) names its runs and
+    figures by the keywords themselves, in characters safe in any file name, and two values differ."""
+    import re
+
+    from spacerl.experiments.report import variant_tag
+
+    def ids(value):
+        return [s.run_id for s in expand("learning", ["AntCircle"], 1, "study", algos=["pcpo"],
+                                         settings={"env_kwargs": {"fall_reward": value}})]
+
+    (a,), (b,) = ids(-10.0), ids(-1.0)
+    assert "-fall_reward-10.0-" in a and a != b
+    assert re.fullmatch(r"[A-Za-z0-9._-]+", a)
+    tag = variant_tag({"env_kwargs": {"fall_reward": -10.0}, "delta": 0.01})
+    assert tag == "_delta0.01_fall_reward-10.0" and re.fullmatch(r"[A-Za-z0-9._-]+", tag)

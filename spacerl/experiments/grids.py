@@ -128,6 +128,15 @@ def _methods(name: str, task: str, over: dict | None = None) -> list[Method]:
     raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS + BEYOND_PAPER)}")
 
 
+def setting_token(key: str, value) -> str:
+    """How a setting that differs from the default names a run or a figure: ``delta0.01``; a
+    setting whose value is a mapping (``env_kwargs``) by its own keys and values,
+    ``{"fall_reward": -10.0}`` → ``fall_reward-10.0``, so the name stays free of braces and quotes."""
+    if isinstance(value, dict):
+        return "_".join(setting_token(k, v) for k, v in sorted(value.items()))
+    return f"{key}{value}"
+
+
 @dataclass(frozen=True)
 class RunSpec:
     """Everything that defines one run of a grid."""
@@ -171,7 +180,7 @@ class RunSpec:
         parts = [self.task, self.algo]
         if self.baseline:
             parts.append(self.baseline.split(":")[-1])
-        parts += [f"{k}{v}" for k, v in sorted(defining.items()) if v != defaults[k] and k != "batch_size"]
+        parts += [setting_token(k, v) for k, v in sorted(defining.items()) if v != defaults[k] and k != "batch_size"]
         parts.append(f"s{self.seed}")
         return "-".join(str(p).replace("/", "_") for p in parts) + f"-{digest}"
 

@@ -8,7 +8,7 @@ from collections import OrderedDict
 from pathlib import Path
 from typing import Sequence
 
-from spacerl.experiments.grids import EXPERIMENTS, RunSpec
+from spacerl.experiments.grids import EXPERIMENTS, RunSpec, setting_token
 from spacerl.experiments.runner import RUNS
 from spacerl.io import atomic_write_csv, atomic_write_text
 from spacerl.plotting import plot_learning_curves, plot_reward_vs_cumulative_cost
@@ -126,7 +126,7 @@ def _merge_commands(path: Path, name: str, command: str) -> str:
 def variant_tag(settings: dict | None) -> str:
     """The file-name suffix of a budget variant (``--set``): ``{"delta": 0.01}`` → ``"_delta0.01"``,
     the settings as the runs' ids spell them; ``""`` for the plain grid."""
-    return "".join(f"_{k}{v}".replace("/", "_") for k, v in sorted((settings or {}).items()))
+    return "".join(f"_{setting_token(k, v)}".replace("/", "_") for k, v in sorted((settings or {}).items()))
 
 
 def write_outputs(name: str, specs: Sequence[RunSpec], out_dir: Path, command: str,

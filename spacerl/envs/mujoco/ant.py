@@ -247,8 +247,8 @@ class AntGatherTask(GatherTask):
 
 
 class AntCircleVecEnv(RobotTaskVecEnv):
-    """``num_envs`` AntCircle copies (horizon 500); keywords: ``radius``, ``x_lim``, and the
-    robots' (``nthread``, ``backend``)."""
+    """``num_envs`` AntCircle copies (horizon 500); keywords: ``radius``, ``x_lim``, ``fall_reward``
+    (0, the specification's; a labelled variant otherwise), and the robots' (``nthread``, ``backend``)."""
 
     task_cls, robots_cls = AntCircleTask, AntRobots
     task_defaults = ANT_CIRCLE_DEFAULTS

@@ -26,10 +26,14 @@ class CircleTask(RobotTask):
     name = "circle"
 
     def __init__(self, num_envs: int, robots_cls: type[Robots] = PointRobots, radius: float = 5.0,
-                 x_lim: float = 2.5, **robot_kwargs):
+                 x_lim: float = 2.5, fall_reward: float = 0.0, **robot_kwargs):
         super().__init__(num_envs, robots_cls, **robot_kwargs)
         self.radius = float(radius)
         self.x_lim = float(x_lim)
+        # beyond the specification (whose circle has no fall penalty): a labelled variant, as ant gather's −10.
+        # Without it a fall ends the ant's episode at no price, so a policy can meet the cost limit by falling
+        # early (results/RESULTS.md, "How the ants' episodes end").
+        self.fall_reward = float(fall_reward)
 
     def step(self, actions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         robots = self.robots
@@ -38,7 +42,10 @@ class CircleTask(RobotTask):
         vx, vy = robots.com_vel[:, 0], robots.com_vel[:, 1]
         reward = (-y * vx + x * vy) / (1.0 + np.abs(np.hypot(x, y) - self.radius))
         cost = (np.abs(x) > self.x_lim).astype(np.float64)
-        return reward, cost, robots.fallen()
+        fallen = robots.fallen()
+        if self.fall_reward:
+            reward = reward + self.fall_reward * fallen
+        return reward, cost, fallen
 
     def observe(self, idx: np.ndarray | None = None) -> np.ndarray:
         return self.robots.observation(idx)
