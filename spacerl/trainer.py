@@ -67,7 +67,7 @@ from spacerl.updates import NotPositiveDefiniteError, StepInfo
 #: Columns of progress.csv, in order: every algorithm's, with those that only some algorithms
 #: fill (h_d, lambda, phase: :data:`~spacerl.algorithms.OPTIONAL_COLUMNS`) at their places.
 COLUMNS = [
-    "update", "env_steps", "episodes", "return_discounted", "return", "cost", "divergence", "h_d",
+    "update", "env_steps", "episodes", "episode_length", "return_discounted", "return", "cost", "divergence", "h_d",
     "cumulative_cost", "kl", "entropy", "nu_a", "nu_c", "step_case", "backtracks", "baseline", "lambda",
     "phase", "critic_loss", "sample_seconds", "train_seconds", "update_seconds",
 ]
@@ -527,7 +527,7 @@ class Trainer:
         st.update = k + 1
         values = {
             **OPTIONAL_COLUMNS, "update": k + 1, "env_steps": st.env_steps, "episodes": ep.episodes,
-            "return_discounted": ep.return_discounted, "return": ep.ret, "cost": ep.cost,
+            "episode_length": ep.mean_length, "return_discounted": ep.return_discounted, "return": ep.ret, "cost": ep.cost,
             "divergence": ep.divergence if self.baselines else float("nan"),
             "cumulative_cost": st.cumulative_cost, "kl": kl, "entropy": entropy,
             "nu_a": info.nu_a, "nu_c": info.nu_c, "step_case": info.case, "backtracks": backtracks,

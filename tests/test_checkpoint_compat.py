@@ -41,6 +41,8 @@ def test_a_checkpoint_of_the_old_code_resumes_exactly(algo, tmp_path):
     assert isinstance(_stored_state(run / "checkpoint.safetensors"), dict)  # the old format: a dict of keys
     spacerl.train(run_dir=run, resume=True, updates=3, progress=False, tensorboard=False)
     got, want = _rows(run / "progress.csv"), _rows(DATA / algo / "expected_progress.csv")
-    assert len(got) == 3 and got == want
+    # the old code's columns, exactly; episode_length (added later) is empty in the old row, filled in the new
+    assert len(got) == 3 and [{k: r[k] for k in want[0]} for r in got] == want
+    assert [r["episode_length"] for r in got] == ["", "50.0", "50.0"]
     state = _stored_state(run / "checkpoint.safetensors")
     assert state["update"] == 3 and math.isfinite(state["h_d"])

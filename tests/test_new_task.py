@@ -86,3 +86,55 @@ def test_module_function_is_a_task_for_train_and_eval(capsys, tmp_path, monkeypa
     assert rc == 0, err
     rc, out, err = run(capsys, "eval", tmp_path / "run", "--episodes", 2)  # the run's task, imported again
     assert rc == 0 and task in out, err
+
+
+class FallAt7(ToyEnv):
+    """ToyEnv whose every episode ends (terminated, as a fall) at its 7th step."""
+
+    def step(self, action):
+        obs, reward, _, truncated, info = super().step(action)
+        return obs, reward, self.t >= 7, truncated, info
+
+
+def test_progress_logs_the_mean_episode_length(capsys, tmp_path, monkeypatch):
+    """progress.csv's episode_length is the batch's mean episode length (the scale of the
+    per-episode gradients), so a run's log says when its episodes end early: 7 here, 20 for the
+    same walk run to its horizon."""
+    import csv
+
+    lengths = {}
+    for name, cls in (("fall", FallAt7), ("full", ToyEnv)):
+        spec = gym.envs.registration.EnvSpec(f"Toy{name}-v0", entry_point=cls, max_episode_steps=HORIZON)
+        monkeypatch.setitem(globals(), f"make_{name}", lambda spec=spec, **kw: gym.make(spec, **kw))
+        rc, out, err = run(capsys, "train", "--task", f"{__name__}:make_{name}", "--algo", "trpo", "--updates", 2,
+                           "--batch-size", 200, "--set", "policy_hidden=[8]", "--set", "num_envs=2",
+                           "--out", tmp_path / name, "--no-progress")
+        assert rc == 0, err
+        with open(tmp_path / name / "progress.csv", newline="") as f:
+            lengths[name] = [float(r["episode_length"]) for r in csv.DictReader(f)]
+    assert lengths == {"fall": [7.0, 7.0], "full": [20.0, 20.0]}
+
+
+def test_a_run_begun_before_episode_length_resumes_with_the_column(capsys, tmp_path, monkeypatch):
+    """A committed run whose progress.csv predates the episode_length column resumes: its old rows
+    keep an empty cell, the new rows are filled."""
+    import csv
+
+    spec = gym.envs.registration.EnvSpec("ToyOld-v0", entry_point=ToyEnv, max_episode_steps=HORIZON)
+    monkeypatch.setitem(globals(), "make_old", lambda **kw: gym.make(spec, **kw))
+    args = ["--task", f"{__name__}:make_old", "--algo", "trpo", "--batch-size", 200, "--set", "policy_hidden=[8]",
+            "--set", "num_envs=2", "--no-progress"]
+    rc, out, err = run(capsys, "train", *args, "--updates", 1, "--out", tmp_path / "run")
+    assert rc == 0, err
+    path = tmp_path / "run" / "progress.csv"
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    old_columns = [c for c in rows[0] if c != "episode_length"]
+    with open(path, "w", newline="") as f:
+        writer = csv.DictWriter(f, old_columns, extrasaction="ignore", lineterminator="\n")
+        writer.writeheader()
+        writer.writerows(rows)
+    rc, out, err = run(capsys, "train", "--resume", tmp_path / "run", "--updates", 2, "--no-progress")
+    assert rc == 0, err
+    with open(path, newline="") as f:
+        assert [r["episode_length"] for r in csv.DictReader(f)] == ["", "20.0"]
