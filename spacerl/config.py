@@ -105,8 +105,10 @@ class TrainConfig:
                                            "value (e.g. 0, the learner's initial on most tasks); default: theirs")
     max_divergence_kl: float | None = _help("beyond the paper: the largest KL of SPACE's divergence projection in "
                                             "one update (default none: the paper's, uncapped)")
-    divergence_gradient: str = _help("both: score-function + direct gradient of the KL term in a; score: "
-                                     "surrogate only", "both")
+    divergence_gradient: str = _help("both: score-function + direct gradient of the KL term in a (the paper's); "
+                                     "score: surrogate only; direct, beyond the paper: the KL term alone, so a "
+                                     "does not credit actions that end an episode with the divergence they save",
+                                     "both")
     # discounting and GAE (Table 1)
     gamma: float | None = _help("discount of the reward (Table 1)")
     gamma_c: float | None = _help("discount of the cost stream (Table 1: 1)")
@@ -199,8 +201,8 @@ class TrainConfig:
             bad("divergence", "choose kl or mean_kl")
         if self.max_divergence_kl is not None and not (_is_number(self.max_divergence_kl) and self.max_divergence_kl > 0):
             bad("max_divergence_kl", "must be a positive number (or null: uncapped)")
-        if self.divergence_gradient not in ("both", "score"):
-            bad("divergence_gradient", "choose both or score")
+        if self.divergence_gradient not in ("both", "score", "direct"):
+            bad("divergence_gradient", "choose both, score or direct")
         if self.critic not in (None, "mlp", "linear"):
             bad("critic", "choose mlp or linear")
         if self.network not in ("auto", "mlp", "cnn"):

@@ -25,7 +25,7 @@ from spacerl.config import TaskPreset, TrainConfig
 from spacerl.errors import SpaceRLError
 
 #: The settings presets choose between; a preset gives each its own value or TrainConfig's default.
-KNOBS = ("baseline_log_std", "divergence", "max_divergence_kl", "hd_rule")
+KNOBS = ("baseline_log_std", "divergence", "max_divergence_kl", "hd_rule", "divergence_gradient")
 
 #: The parts a preset is made of: name → (what it sets, from the task's Table 1 preset).
 _PARTS: dict[str, Callable[[TaskPreset], dict]] = {
@@ -35,6 +35,7 @@ _PARTS: dict[str, Callable[[TaskPreset], dict]] = {
     "cost_ratio": lambda p: {"hd_rule": "cost_ratio"},
     "jd_growth": lambda p: {"hd_rule": "jd_growth"},
     "geometric": lambda p: {"hd_rule": "geometric"},
+    "direct": lambda p: {"divergence_gradient": "direct"},
 }
 
 
@@ -75,6 +76,8 @@ PRESETS: dict[str, Preset] = {p.name: p for p in (
     Preset("jd_growth+sigma", "jd_growth with π_B's log std set to the learner's"),
     Preset("geometric", "h_D rule geometric: h_D × (1 + hd_growth) when the rule fires"),
     Preset("geometric+kl_cap", "geometric with the projection's KL capped at δ"),
+    Preset("direct", "a, the divergence's gradient, from the KL term alone: no credit for ending an episode early "
+                     "(added 2026-12-18, before any selection run)"),
 )}
 
 

@@ -432,8 +432,9 @@ class Trainer:
         ratio = torch.exp(dist.log_prob(actions[sl]) - ev.old_logp[sl])
         l_r = weight * (ratio * ev.advantages[0, sl]).sum()
         l_c = weight * (ratio * ev.advantages[1, sl]).sum()
-        l_d = weight * (ratio * ev.advantages[2, sl]).sum()
-        if ev.base_dist is not None and self.cfg.divergence_gradient == "both":  # the direct ∇KL term of a
+        mode = self.cfg.divergence_gradient
+        l_d = weight * (ratio * ev.advantages[2, sl]).sum() if mode != "direct" else l_r.new_zeros(())
+        if ev.base_dist is not None and mode in ("both", "direct"):  # the direct ∇KL term of a
             l_d = l_d + weight * self._d(dist, ev.base_dist[sl]).sum()
         return l_r, l_c, l_d
 

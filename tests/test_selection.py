@@ -134,7 +134,7 @@ def test_script_keeps_the_best_and_refuses_bad_input(tmp_path):
 def test_methods_accepts_the_candidates_short_names():
     specs = expand("candidates", ["PointCircle"], 1, "study", algos=["paper", "jd_growth+kl_cap"])
     assert [s.label for s in specs] == ["SPACE (π_B^cost)", "SPACE, jd_growth + KL ≤ δ (beyond the paper)"]
-    assert len(expand("candidates", ["PointCircle"], 1, "study", algos=["space"])) == 11
+    assert len(expand("candidates", ["PointCircle"], 1, "study", algos=["space"])) == 12
     # the paper's SPACE among the candidates is fig10's run
     assert specs[0].run_id == expand("fig10", ["PointCircle"], 1, "study", algos=["space"])[0].run_id
 

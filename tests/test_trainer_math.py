@@ -141,6 +141,29 @@ def test_a_without_the_direct_kl_term_misses_the_gradient(tmp_path):
     trainer.close()
 
 
+def test_the_direct_divergence_gradient_is_the_kl_term_alone(tmp_path):
+    """divergence_gradient=direct (beyond the paper): a = ∇_θ L̄·mean(KL(π_θ(·|s) ‖ π_B(·|s))) over the
+    batch's states, without the score-function term mean(ρ A_D) (which credits the actions that end an
+    episode early with the divergence they save); so "both" − "direct" is exactly that term's gradient."""
+    lins, evs = {}, {}
+    for mode in ("both", "direct", "score"):
+        trainer = make_trainer(tmp_path / mode, RANDOM, batch_size=400, num_envs=20, divergence_gradient=mode)
+        batch, evs[mode], lins[mode] = linearise(trainer)
+        if mode == "direct":
+            params = list(trainer.policy.parameters())
+            obs = trainer._obs(batch, slice(0, batch.size))
+            kl = trainer._d(trainer.policy.distribution(obs), evs[mode].base_dist).sum()
+            weight = evs[mode].stats.mean_length / batch.size
+            want = torch.cat([g.reshape(-1) for g in torch.autograd.grad(weight * kl, params)])
+        trainer.close()
+    torch.testing.assert_close(lins["direct"].a, want, rtol=1e-5, atol=1e-7)
+    torch.testing.assert_close(lins["both"].a - lins["direct"].a, lins["score"].a, rtol=1e-4, atol=1e-6)
+    assert float(lins["score"].a.norm()) > 1e-3 * float(lins["direct"].a.norm())  # the terms differ
+    for mode in ("score", "direct"):  # only a changes
+        torch.testing.assert_close(lins[mode].g, lins["both"].g)
+        assert lins[mode].b == lins["both"].b
+
+
 def test_units_with_random_episode_lengths(tmp_path):
     """Episodes end at random: the per-episode scale must be E[L] (not the mean length of the
     completed episodes, biased low because the batch cuts the long ones)."""

@@ -113,6 +113,7 @@ def _methods(name: str, task: str, over: dict | None = None) -> list[Method]:
             beyond("jd_growth + π_B's log std", "jd_growth+sigma"),
             beyond("h_D rule geometric", "geometric"),
             beyond("geometric + KL ≤ δ", "geometric+kl_cap"),
+            beyond("a from the KL term alone", "direct"),
         ]
     if name == "options":  # beyond the paper: what it leaves open about the baseline's σ and the step
         preset = get_task(task).preset
