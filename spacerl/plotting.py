@@ -175,24 +175,31 @@ def _integer_ticks(ax) -> None:
 
 def plot_learning_curves(run_dirs: Sequence[str | Path] | Mapping, out: str | Path, title: str | None = None,
                          label_fn=run_label, report=None) -> Path:
-    """The three-panel figure; returns the written path. See :func:`group_runs` for ``run_dirs``
-    and ``report``."""
+    """The paper's three panels (J_C, J_R, J_D), then the policy's entropy, the KL of each update and,
+    where the runs log it, the mean episode length; returns the written path. See :func:`group_runs`
+    for ``run_dirs`` and ``report``."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     groups = group_runs(run_dirs, label_fn, report)
-    fig, grid = plt.subplots(2, 3, figsize=(15, 8.4))
-    axes, motion = grid[0], grid[1][:2]
-    legend_ax = grid[1][2]
+    # the mean episode length, where the runs log it (since 2026-12-18), takes the legend's panel: an
+    # ant that learns to fall shows it there (results/RESULTS.md, "How the ants' episodes end")
+    lengths = any(isinstance(r.get("episode_length"), float) for runs in groups.values() for _, rs in runs for r in rs)
+    fig, grid = plt.subplots(2, 3, figsize=(15, 8.4 + 0.6 * lengths))
+    axes, motion = grid[0], grid[1][: 3 if lengths else 2]
+    legend_ax = None if lengths else grid[1][2]
+    columns = ("cost", "return_discounted", "divergence", "entropy", "kl", "episode_length")
+    ylabels = ("undiscounted constraint cost J_C", "discounted reward J_R", "undiscounted divergence cost J_D",
+               "policy entropy (mean per state)", "KL of the update", "mean episode length (steps)")
     colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
     h_cs: dict[float, set[str]] = {}
     for i, (label, runs) in enumerate(groups.items()):
         color = colors[i % len(colors)]
         rows = [r for _, r in runs]
         n = f"{math_label(label)} ({_n_text(rows)})"
-        for ax, column in zip((*axes, *motion), ("cost", "return_discounted", "divergence", "entropy", "kl")):
+        for ax, column in zip((*axes, *motion), columns):
             if not all(column in r for run in rows for r in run[:1]):
                 continue  # a run older than the column
             x, m, s = mean_std(rows, column)
@@ -205,9 +212,7 @@ def plot_learning_curves(run_dirs: Sequence[str | Path] | Mapping, out: str | Pa
     for j, h_c in enumerate(sorted(h_cs)):  # one line per value, named by its tasks when there are several
         which = f" ({', '.join(sorted(h_cs[h_c]))})" if several else ""
         axes[0].axhline(h_c, color="k", ls=("--", ":", "-.")[j % 3], lw=1, label=f"$h_C$ = {h_c:g}{which}")
-    for ax, ylabel in zip((*axes, *motion), ("undiscounted constraint cost J_C", "discounted reward J_R",
-                                             "undiscounted divergence cost J_D", "policy entropy (mean per state)",
-                                             "KL of the update")):
+    for ax, ylabel in zip((*axes, *motion), ylabels):
         ax.set_xlabel("policy updates")
         ax.set_ylabel(math_label(ylabel))
         ax.grid(alpha=0.3)
@@ -218,11 +223,14 @@ def plot_learning_curves(run_dirs: Sequence[str | Path] | Mapping, out: str | Pa
     if motion[1].lines and all(np.nanmin(ln.get_ydata()) > 0 for ln in motion[1].lines if np.isfinite(ln.get_ydata()).any()):
         motion[1].set_yscale("log")
     handles, labels = axes[0].get_legend_handles_labels()
-    legend_ax.axis("off")
-    legend_ax.legend(handles, labels, fontsize=9, loc="center")
+    if legend_ax is not None:
+        legend_ax.axis("off")
+        legend_ax.legend(handles, labels, fontsize=9, loc="center")
+    else:
+        fig.legend(handles, labels, fontsize=9, loc="lower center", ncol=min(4, max(1, len(labels))))
     if title:
         fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.0 if legend_ax is not None else 0.07, 1, 1))
     return _save(fig, out)
 
 

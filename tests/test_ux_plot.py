@@ -137,3 +137,22 @@ def test_the_summary_figure_of_one_task_keeps_its_title_inside(tmp_path, monkeyp
     box, figure_box = fig._suptitle.get_window_extent(), fig.bbox
     assert figure_box.x0 <= box.x0 and box.x1 <= figure_box.x1, (box, figure_box)
     assert fig._suptitle.get_text().replace("\n", " ") == title
+
+
+def test_learning_curves_show_episode_lengths_when_the_runs_log_them(tmp_path, monkeypatch):
+    """A sixth panel with the mean episode length (a run that ends its episodes early, such as an ant
+    that falls, shows it there), the legend then below the panels; runs without the column keep the
+    legend's panel."""
+    figs = _captured_figure(monkeypatch)
+    new = fake_run(tmp_path / "new", 4)
+    rows = [{"update": u, "env_steps": u, "return_discounted": u, "return": 1.0, "cost": 0.0, "divergence": 1.0,
+             "h_d": 1.0, "cumulative_cost": u, "entropy": 3.0, "kl": 0.1, "episode_length": 500.0 - 100 * u}
+            for u in range(1, 5)]
+    atomic_write_csv(new / "progress.csv", [*COLUMNS, "entropy", "kl", "episode_length"], rows)
+    plotting.plot_learning_curves([new], tmp_path / "x.png")
+    ax = figs[0].axes[5]
+    assert ax.axison and "episode length" in ax.get_ylabel()
+    assert np.allclose(ax.lines[0].get_ydata(), [400.0, 300.0, 200.0, 100.0])
+    assert figs[0].legends and any("$h_C$" in t.get_text() for t in figs[0].legends[0].get_texts())
+    plotting.plot_learning_curves([fake_run(tmp_path / "old", 4)], tmp_path / "y.png")
+    assert not figs[1].axes[5].axison and figs[1].axes[5].get_legend() is not None
