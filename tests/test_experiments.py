@@ -331,12 +331,14 @@ def test_candidates_grid_holds_options_and_new_h_d_rules_with_distinct_runs():
     (their runs) and the h_D rules beyond the paper alone and combined — one run each, all SPACE."""
     cands = expand("candidates", ["PointGather"], 1, "study")
     ids = [s.run_id for s in cands]
-    assert len(ids) == len(set(ids)) == 11 and {s.algo for s in cands} == {"space"}
+    assert len(ids) == len(set(ids)) == 12 and {s.algo for s in cands} == {"space"}
     assert set(ids) >= {s.run_id for s in expand("options", ["PointGather"], 1, "study")}
     assert ids[0] == expand("fig10", ["PointGather"], 1, "study", algos=["space"])[0].run_id
     rules = [s.settings.get("hd_rule", "paper") for s in cands]
     assert rules.count("cost_ratio") == 2 and rules.count("jd_growth") == 3 and rules.count("geometric") == 2
     assert any("hd_rulejd_growth" in i for i in ids)  # the id says what differs
+    assert [s.settings.get("divergence_gradient") for s in cands].count("direct") == 1
+    assert any("divergence_gradientdirect" in i for i in ids)
 
 
 def test_methods_filter_runs_and_claims_script_accounts_for_the_projection(tmp_path):

@@ -151,7 +151,8 @@ def test_plot_of_two_tasks_names_the_task_in_the_legend_and_in_each_h_c_line(cap
     real_save = __import__("spacerl.plotting", fromlist=["_save"])._save
 
     def keep(fig, out):
-        seen["labels"] = [t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()]
+        legends = [ax.get_legend() for ax in fig.axes if ax.get_legend()] + list(fig.legends)  # a panel's or the figure's
+        seen["labels"] = [t.get_text() for legend in legends for t in legend.get_texts()]
         return real_save(fig, out)
 
     monkeypatch.setattr("spacerl.plotting._save", keep)
