@@ -46,6 +46,11 @@ stage() {
                       --out results/study
                     $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set delta=0.01 \
                       --set 'env_kwargs={"fall_reward": -10}' --out results/study ;;
+    # the labelled variant at which ant circle's PCPO learns (ant-fall-probe: delta 1e-2 and -10 for a fall; RESULTS.md,
+    # "A price on the fall"): PCPO's seeds 0-2 (issue 26's evidence), then issue 27's central comparison on it
+    antcircle-variant) V=(--set delta=0.01 --set 'env_kwargs={"fall_reward": -10}')
+                       $E learning --tasks AntCircle --methods pcpo --seeds 3 $W "${V[@]}" --out results/study
+                       central AntCircle "${V[@]}" ;;
     # issue 27: SPACE (pi_B^cost) against PCPO, dynamic against fixed h_D, seeds 0-2
     point-space) central PointCircle,PointGather ;;
     bottleneck) $E learning --tasks Bottleneck --seeds 3 $W --out results/study; central Bottleneck ;;
@@ -103,5 +108,5 @@ stage() {
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
-run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central ant-fall-probe carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
-  "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant-fall-probe ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
+run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central ant-fall-probe antcircle-variant carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
+  "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant-fall-probe antcircle-variant ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
