@@ -22,7 +22,9 @@ PY=python
 if [ -n "${SPACERL_SNAPSHOT:-}" ]; then export PYTHONPATH="$SPACERL_SNAPSHOT"; PY="python -P"; fi
 cpuslot() { if type -P cpuslot >/dev/null; then command cpuslot "$@"; else scripts/cpuslot "$@"; fi; }
 E="cpuslot $PY -m spacerl.cli experiment"
-if [ -n "${STUDY_ECHO:-}" ]; then E="echo experiment"; CHAINS=1; fi
+# each argument shell-quoted (printf %q), so that a line reads back as the same words (shlex.split)
+echo_experiment() { printf 'experiment'; printf ' %q' "$@"; printf '\n'; }
+if [ -n "${STUDY_ECHO:-}" ]; then E="echo_experiment"; CHAINS=1; fi
 
 # run_stages "DEFAULT" "KNOWN" [STAGE...]: the given stages (default DEFAULT) in CHAINS chains
 run_stages() {

@@ -13,6 +13,12 @@ central() {
   $E fig10 --tasks "$1" --methods space,pcpo --seeds 3 $W "${@:2}" --out results/study
   $E fig12 --tasks "$1" --seeds 3 $W "${@:2}" --out results/study
 }
+# ant circle's labelled variant (issue 26; RESULTS.md, "A price on the fall"): delta 1e-2 and -10 for a fall, the
+# only settings tried at which its PCPO learns; ant gather needs none (its PCPO learns at Table 1's, whose ant gather
+# already prices a fall). VAR: a task's variant as --set options (empty for every task but ant circle)
+AC_VARIANT=(--set delta=0.01 --set 'env_kwargs={"fall_reward": -10}')
+AC_PICK=(--variant AntCircle:delta=0.01 --variant 'AntCircle:env_kwargs={"fall_reward": -10}')
+variant() { VAR=(); if [ "$1" = AntCircle ]; then VAR=("${AC_VARIANT[@]}"); fi; }
 # pick K TASKS [OPTIONS]: the K best of issue 28's candidates on TASKS by the pre-registered rule (echo: "paper")
 pick() {
   if [ -n "${STUDY_ECHO:-}" ]; then echo paper; return; fi
@@ -48,9 +54,8 @@ stage() {
                       --set 'env_kwargs={"fall_reward": -10}' --out results/study ;;
     # the labelled variant at which ant circle's PCPO learns (ant-fall-probe: delta 1e-2 and -10 for a fall; RESULTS.md,
     # "A price on the fall"): PCPO's seeds 0-2 (issue 26's evidence), then issue 27's central comparison on it
-    antcircle-variant) V=(--set delta=0.01 --set 'env_kwargs={"fall_reward": -10}')
-                       $E learning --tasks AntCircle --methods pcpo --seeds 3 $W "${V[@]}" --out results/study
-                       central AntCircle "${V[@]}" ;;
+    antcircle-variant) $E learning --tasks AntCircle --methods pcpo --seeds 3 $W "${AC_VARIANT[@]}" --out results/study
+                       central AntCircle "${AC_VARIANT[@]}" ;;
     # issue 27: SPACE (pi_B^cost) against PCPO, dynamic against fixed h_D, seeds 0-2
     point-space) central PointCircle,PointGather ;;
     bottleneck) $E learning --tasks Bottleneck --seeds 3 $W --out results/study; central Bottleneck ;;
@@ -65,19 +70,20 @@ stage() {
     grid-central) stage grid-learning; central Grid ;;
     grid-fig11) $E fig11 --tasks Grid --seeds 3 $W --out results/study ;;
     grid) stage grid-central; stage grid-fig11 ;;
-    # the ants, at ANT_SET's labelled budget variant when it is set (issue 26: e.g. ANT_SET=delta=0.01 if PCPO
-    # does not learn the ant at Table 1's delta; the same for every method compared)
+    # the ants: ant gather at Table 1's settings (its PCPO learns there), ant circle at its labelled variant
+    # (issue 26: PCPO learns it only there; the same for every method compared)
     ant) for task in AntGather AntCircle; do
-           $E learning --tasks "$task" --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study
-           central "$task" ${ANT_SET:+--set "$ANT_SET"}
+           variant "$task"
+           $E learning --tasks "$task" --seeds 3 $W "${VAR[@]}" --out results/study
+           central "$task" "${VAR[@]}"
            # issue 27's fig11 on the ants: their three kinds of baseline walk since 2026-12-18 (docs/baselines.md)
-           $E fig11 --tasks "$task" --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study
+           $E fig11 --tasks "$task" --seeds 3 $W "${VAR[@]}" --out results/study
          done ;;
     # issue 27's central comparison on both ants before their learning and fig11 runs (seeds 0-2 of every
     # task first): AntCircle, then AntGather; the `ant` stage skips these runs
     ant-central) stage antcircle-central; stage antgather-central ;;
-    antcircle-central) central AntCircle ${ANT_SET:+--set "$ANT_SET"} ;;
-    antgather-central) central AntGather ${ANT_SET:+--set "$ANT_SET"} ;;
+    antcircle-central) central AntCircle ;;
+    antgather-central) central AntGather ;;
     car-racing) stage carracing-central; $E learning --tasks CarRacing --seeds 3 $W --out results/study
                 $E fig11 --tasks CarRacing --seeds 3 $W --out results/study ;;
     # issue 27's central comparison on car-racing alone (its PCPO runs are the learning grid's), before
@@ -86,23 +92,24 @@ stage() {
     # issue 28's selection (results/RESULTS.md: the protocol, fixed before its runs; scripts/select_candidates.py
     # ranks by it). Stage 1: every candidate on the point tasks, seeds 0-2
     selection-points) $E candidates --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
-    # stage 2: stage 1's three best on ant circle, seeds 0-2, with PCPO there; ANT_SET=KEY=VALUE: the ants'
-    # labelled budget variant (issue 26: e.g. delta=0.01 if PCPO does not learn the ant at Table 1's delta)
+    # stage 2: stage 1's three best on ant circle, seeds 0-2, with PCPO there, at ant circle's labelled variant
+    # (the protocol's readings 3 and 5: the variant at which PCPO learns it)
     selection-ant) keep=$(pick 3 PointCircle,PointGather) || return 2
-                   $E learning --tasks AntCircle --methods pcpo --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study
-                   $E candidates --tasks AntCircle --methods "$keep" --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study ;;
+                   $E learning --tasks AntCircle --methods pcpo --seeds 3 $W "${AC_VARIANT[@]}" --out results/study
+                   $E candidates --tasks AntCircle --methods "$keep" --seeds 3 $W "${AC_VARIANT[@]}" --out results/study ;;
     # the chosen configuration, unchanged, on the four held-out tasks, seeds 10-12 (used nowhere in the
     # selection), against PCPO and the paper's SPACE on the same seeds
-    held-out) best=$(pick 1 PointCircle,PointGather,AntCircle ${ANT_SET:+--variant "AntCircle:$ANT_SET"}) || return 2
+    held-out) best=$(pick 1 PointCircle,PointGather,AntCircle "${AC_PICK[@]}") || return 2
               $E learning --tasks Grid,Bottleneck,CarRacing --methods pcpo --first-seed 10 --seeds 3 $W --out results/study
               $E candidates --tasks Grid,Bottleneck,CarRacing --methods "paper,$best" --first-seed 10 --seeds 3 $W --out results/study
-              $E learning --tasks AntGather --methods pcpo --first-seed 10 --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study
-              $E candidates --tasks AntGather --methods "paper,$best" --first-seed 10 --seeds 3 $W ${ANT_SET:+--set "$ANT_SET"} --out results/study ;;
+              $E learning --tasks AntGather --methods pcpo --first-seed 10 --seeds 3 $W --out results/study
+              $E candidates --tasks AntGather --methods "paper,$best" --first-seed 10 --seeds 3 $W --out results/study ;;
     # issue 27's seeds 3-4 of the central comparison on all seven tasks, once seeds 0-2 are in (--seeds 5
-    # skips the finished seeds 0-2 and draws each figure with all five); the cheap tasks first
+    # skips the finished seeds 0-2 and draws each figure with all five); the cheap tasks first. Ant circle's
+    # at its variant only: at Table 1's settings its comparison is vacuous (no method learns; RESULTS.md)
     central-seeds34) for task in PointCircle PointGather Bottleneck Grid AntGather AntCircle; do
-                       case "$task" in Ant*) central "$task" --seeds 5 ${ANT_SET:+--set "$ANT_SET"} ;;
-                                       *) central "$task" --seeds 5 ;; esac
+                       variant "$task"
+                       central "$task" --seeds 5 "${VAR[@]}"
                      done
                      central CarRacing --seeds 5 ;;
     *) echo "error: unknown stage $1" >&2; return 2 ;;

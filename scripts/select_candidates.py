@@ -21,7 +21,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from spacerl.errors import SpaceRLError  # noqa: E402
-from spacerl.experiments.grids import _methods  # noqa: E402
+from spacerl.experiments.grids import _methods, variant_label  # noqa: E402
 from spacerl.experiments.selection import rank, scores_from_rows  # noqa: E402
 from spacerl.tasks import TASKS  # noqa: E402
 
@@ -36,7 +36,8 @@ def parse_args(argv=None):
     p.add_argument("--tasks", required=True, help="comma-separated selection tasks")
     p.add_argument("--seeds", help="comma-separated candidate seeds that count (default: every finished one)")
     p.add_argument("--variant", action="append", default=[], metavar="TASK:KEY=VALUE",
-                   help="a task's budget variant (a --set of every method there), e.g. AntCircle:delta=0.01")
+                   help="a task's budget variant (a --set of every method there), e.g. AntCircle:delta=0.01; "
+                        "repeat for several settings of one task")
     p.add_argument("--keep", type=int, help="how many go on to the next round")
     p.add_argument("--names", action="store_true", help="print only the kept names, comma-separated")
     args = p.parse_args(argv)
@@ -48,8 +49,8 @@ def parse_args(argv=None):
         args.seeds = [int(s) for s in args.seeds.split(",")] if args.seeds else None
     except ValueError:
         p.error(f"--seeds must be comma-separated integers, not {args.seeds!r}")
-    variants = {}
-    for v in args.variant:
+    variants: dict[str, dict] = {}
+    for v in args.variant:  # several for one task add up, as several --set do
         task, _, setting = v.partition(":")
         key, _, value = setting.partition("=")
         if task not in args.tasks or not key or not value:
@@ -58,8 +59,8 @@ def parse_args(argv=None):
             value = json.loads(value)
         except ValueError:
             pass
-        variants[task] = f" [{key}={value}]"
-    args.variants = variants
+        variants.setdefault(task, {})[key] = value
+    args.variants = {task: variant_label(settings) for task, settings in variants.items()}
     if args.keep is not None and args.keep < 1:
         p.error("--keep must be at least 1")
     if args.names and args.keep is None:

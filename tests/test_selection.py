@@ -138,3 +138,18 @@ def test_methods_accepts_the_candidates_short_names():
     # the paper's SPACE among the candidates is fig10's run
     assert specs[0].run_id == expand("fig10", ["PointCircle"], 1, "study", algos=["space"])[0].run_id
 
+
+
+def test_a_variant_of_several_settings_reads_the_grids_own_labels(tmp_path):
+    """--variant given twice for one task (ant circle's δ 10⁻² and its fall price) selects the runs
+    whose grid labels carry both settings, spelled as the grid spells them."""
+    sys.path.insert(0, str(ROOT / "scripts"))
+    import select_candidates
+
+    settings = {"delta": 0.01, "env_kwargs": {"fall_reward": -10}}
+    label = expand("learning", ["AntCircle"], 1, "study", algos=["pcpo"], settings=settings)[0].label
+    _write(tmp_path, _rows())
+    args = select_candidates.parse_args([str(tmp_path), "--tasks", "PointCircle,AntCircle", "--variant", "AntCircle:delta=0.01",
+                                         "--variant", 'AntCircle:env_kwargs={"fall_reward": -10}'])
+    assert label == "PCPO" + args.variants["AntCircle"]
+    assert args.variants["AntCircle"] == " [delta=0.01, env_kwargs={'fall_reward': -10}]"

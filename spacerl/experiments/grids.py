@@ -129,6 +129,11 @@ def _methods(name: str, task: str, over: dict | None = None) -> list[Method]:
     raise SpaceRLError(f"unknown experiment {name!r}; choose one of {', '.join(EXPERIMENTS + BEYOND_PAPER)}")
 
 
+def variant_label(settings: dict | None) -> str:
+    """How a budget variant's settings (``--set``) suffix a method's label: `` [delta=0.01, env_kwargs={...}]``."""
+    return " [" + ", ".join(f"{k}={v}" for k, v in sorted(settings.items())) + "]" if settings else ""
+
+
 def setting_token(key: str, value) -> str:
     """How a setting that differs from the default names a run or a figure: ``delta0.01``; a
     setting whose value is a mapping (``env_kwargs``) by its own keys and values,
@@ -244,7 +249,7 @@ def expand(name: str, tasks: list[str], seeds: int, budget: str = "quick", updat
                     raise SpaceRLError(f"--preset {preset} sets {', '.join(clash)}; --set cannot set it too")
             run_settings = dict(method.settings, **chosen, **(settings or {}), batch_size=batch)
             label = method.label + (f" [preset {preset}]" if chosen else "")
-            label += (" [" + ", ".join(f"{k}={v}" for k, v in sorted(settings.items())) + "]" if settings else "")
+            label += variant_label(settings)
             for seed in range(first_seed, first_seed + seeds):
                 specs.append(RunSpec(name, label, task, method.algo, method.baseline, seed, n_updates, run_settings))
     return specs
