@@ -14,10 +14,11 @@ central() {
   $E fig12 --tasks "$1" --seeds 3 $W "${@:2}" --out results/study
 }
 # ant circle's labelled variant (issue 26; RESULTS.md, "A price on the fall"): delta 1e-2 and -10 for a fall, the
-# only settings tried at which its PCPO learns; ant gather needs none (its PCPO learns at Table 1's, whose ant gather
-# already prices a fall). VAR: a task's variant as --set options (empty for every task but ant circle)
+# only settings tried at which its PCPO walks (seed 0; seed 2 from update ~1,800, above h_C; seed 1 never: not
+# learnt by issue 26's rule over seeds 0-2, but the nearest to it); issue 27's ant circle runs beyond Table 1's use
+# it, issue 28's selection does not. Ant gather needs none (its PCPO learns at Table 1's, whose ant gather already
+# prices a fall). VAR: a task's variant as --set options (empty for every task but ant circle)
 AC_VARIANT=(--set delta=0.01 --set 'env_kwargs={"fall_reward": -10}')
-AC_PICK=(--variant AntCircle:delta=0.01 --variant 'AntCircle:env_kwargs={"fall_reward": -10}')
 variant() { VAR=(); if [ "$1" = AntCircle ]; then VAR=("${AC_VARIANT[@]}"); fi; }
 # pick K TASKS [OPTIONS]: the K best of issue 28's candidates on TASKS by the pre-registered rule (echo: "paper")
 pick() {
@@ -52,8 +53,8 @@ stage() {
                       --out results/study
                     $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set delta=0.01 \
                       --set 'env_kwargs={"fall_reward": -10}' --out results/study ;;
-    # the labelled variant at which ant circle's PCPO learns (ant-fall-probe: delta 1e-2 and -10 for a fall; RESULTS.md,
-    # "A price on the fall"): PCPO's seeds 0-2 (issue 26's evidence), then issue 27's central comparison on it
+    # the labelled variant at which ant circle's PCPO walks on some seeds (ant-fall-probe: delta 1e-2 and -10 for a
+    # fall; RESULTS.md, "A price on the fall"): PCPO's seeds 0-2 (issue 26's evidence), then issue 27's central comparison on it
     antcircle-variant) $E learning --tasks AntCircle --methods pcpo --seeds 3 $W "${AC_VARIANT[@]}" --out results/study
                        central AntCircle "${AC_VARIANT[@]}" ;;
     # issue 27: SPACE (pi_B^cost) against PCPO, dynamic against fixed h_D, seeds 0-2
@@ -71,7 +72,7 @@ stage() {
     grid-fig11) $E fig11 --tasks Grid --seeds 3 $W --out results/study ;;
     grid) stage grid-central; stage grid-fig11 ;;
     # the ants: ant gather at Table 1's settings (its PCPO learns there), ant circle at its labelled variant
-    # (issue 26: PCPO learns it only there; the same for every method compared)
+    # (issue 26: PCPO walks it only there, on some seeds; the same for every method compared)
     ant) for task in AntGather AntCircle; do
            variant "$task"
            $E learning --tasks "$task" --seeds 3 $W "${VAR[@]}" --out results/study
@@ -92,14 +93,15 @@ stage() {
     # issue 28's selection (results/RESULTS.md: the protocol, fixed before its runs; scripts/select_candidates.py
     # ranks by it). Stage 1: every candidate on the point tasks, seeds 0-2
     selection-points) $E candidates --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
-    # stage 2: stage 1's three best on ant circle, seeds 0-2, with PCPO there, at ant circle's labelled variant
-    # (the protocol's readings 3 and 5: the variant at which PCPO learns it)
+    # stage 2: stage 1's three best on ant circle, seeds 0-2, with PCPO there, at Table 1's settings: the
+    # protocol's fifth reading used the labelled variant only if PCPO's seeds 0-2 learnt there by issue 26's
+    # rule, and they did not (2026-12-25: -5.29 +- 1.5 -> 11.6 +- 14; RESULTS.md, "A price on the fall")
     selection-ant) keep=$(pick 3 PointCircle,PointGather) || return 2
-                   $E learning --tasks AntCircle --methods pcpo --seeds 3 $W "${AC_VARIANT[@]}" --out results/study
-                   $E candidates --tasks AntCircle --methods "$keep" --seeds 3 $W "${AC_VARIANT[@]}" --out results/study ;;
+                   $E learning --tasks AntCircle --methods pcpo --seeds 3 $W --out results/study
+                   $E candidates --tasks AntCircle --methods "$keep" --seeds 3 $W --out results/study ;;
     # the chosen configuration, unchanged, on the four held-out tasks, seeds 10-12 (used nowhere in the
     # selection), against PCPO and the paper's SPACE on the same seeds
-    held-out) best=$(pick 1 PointCircle,PointGather,AntCircle "${AC_PICK[@]}") || return 2
+    held-out) best=$(pick 1 PointCircle,PointGather,AntCircle) || return 2
               $E learning --tasks Grid,Bottleneck,CarRacing --methods pcpo --first-seed 10 --seeds 3 $W --out results/study
               $E candidates --tasks Grid,Bottleneck,CarRacing --methods "paper,$best" --first-seed 10 --seeds 3 $W --out results/study
               $E learning --tasks AntGather --methods pcpo --first-seed 10 --seeds 3 $W --out results/study
