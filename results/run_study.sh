@@ -53,6 +53,14 @@ stage() {
                       --out results/study
                     $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set delta=0.01 \
                       --set 'env_kwargs={"fall_reward": -10}' --out results/study ;;
+    # what else ant circle's PCPO would need (issue 26): at Table 1's sigma0 (150 torque units, the whole half-range;
+    # docs/specification.md D23, ours) the initial policy falls in 75 % of its episodes and its J_C is 14-20x h_C, so
+    # PCPO's first steps are cost projections that make it fall ("A price on the fall"); at sigma0 = 25 random torques
+    # neither fall nor leave the band (J_C 1.2 over 20 episodes). PCPO, seed 0, at init_log_std = log 25 (a labelled
+    # variant, run ids "-init_log_std3.2189-"), at Table 1's delta and at 1e-2
+    ant-sigma-probe) $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set init_log_std=3.2189 --out results/study
+                     $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set init_log_std=3.2189 --set delta=0.01 \
+                       --out results/study ;;
     # the labelled variant at which ant circle's PCPO walks on some seeds (ant-fall-probe: delta 1e-2 and -10 for a
     # fall; RESULTS.md, "A price on the fall"): PCPO's seeds 0-2 (issue 26's evidence), then issue 27's central comparison on it
     antcircle-variant) $E learning --tasks AntCircle --methods pcpo --seeds 3 $W "${AC_VARIANT[@]}" --out results/study
@@ -117,5 +125,5 @@ stage() {
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
-run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central ant-fall-probe antcircle-variant carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
-  "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant-fall-probe antcircle-variant ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
+run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central ant-fall-probe ant-sigma-probe antcircle-variant carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
+  "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant-fall-probe ant-sigma-probe antcircle-variant ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
