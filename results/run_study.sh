@@ -61,6 +61,8 @@ stage() {
     ant-sigma-probe) $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set init_log_std=3.2189 --out results/study
                      $E learning --tasks AntCircle --methods pcpo --seeds 1 $W --set init_log_std=3.2189 --set delta=0.01 \
                        --out results/study ;;
+    # seeds 0-2 of the probe at Table 1's delta (issue 26's rule needs three), PCPO only
+    ant-sigma) $E learning --tasks AntCircle --methods pcpo --seeds 3 $W --set init_log_std=3.2189 --out results/study ;;
     # the labelled variant at which ant circle's PCPO walks on some seeds (ant-fall-probe: delta 1e-2 and -10 for a
     # fall; RESULTS.md, "A price on the fall"): PCPO's seeds 0-2 (issue 26's evidence), then issue 27's central comparison on it
     antcircle-variant) $E learning --tasks AntCircle --methods pcpo --seeds 3 $W "${AC_VARIANT[@]}" --out results/study
@@ -125,5 +127,5 @@ stage() {
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
-run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central ant-fall-probe ant-sigma-probe antcircle-variant carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
-  "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant-fall-probe ant-sigma-probe antcircle-variant ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
+run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central ant-fall-probe ant-sigma-probe ant-sigma antcircle-variant carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
+  "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant-fall-probe ant-sigma-probe ant-sigma antcircle-variant ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
