@@ -63,6 +63,10 @@ stage() {
                        --out results/study ;;
     # seeds 0-2 of the probe at Table 1's delta (issue 26's rule needs three), PCPO only
     ant-sigma) $E learning --tasks AntCircle --methods pcpo --seeds 3 $W --set init_log_std=3.2189 --out results/study ;;
+    # seeds 0-2 of the probe at the CPO paper's delta 1e-2: at Table 1's (ant-sigma) PCPO's seeds 0-2 did not learn by
+    # issue 26's rule (0.09 +- 0.08 -> 2.88 +- 1.9); at 1e-2 seed 0 walked (J_R 102 over its last 250 updates, J_C 36 h_C)
+    ant-sigma-wide) $E learning --tasks AntCircle --methods pcpo --seeds 3 $W --set init_log_std=3.2189 --set delta=0.01 \
+                      --out results/study ;;
     # issue 27's central comparison on ant circle at sigma0 = 25 (Table 1's delta and task; D23's sigma0 is ours):
     # the variant at which PCPO learns without falling, if its seeds 0-2 (ant-sigma) learn by issue 26's rule
     antcircle-sigma) central AntCircle --set init_log_std=3.2189 ;;
@@ -130,5 +134,5 @@ stage() {
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
-run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central ant-fall-probe ant-sigma-probe ant-sigma antcircle-sigma antcircle-variant carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
-  "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant-fall-probe ant-sigma-probe ant-sigma antcircle-sigma antcircle-variant ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
+run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central ant-fall-probe ant-sigma-probe ant-sigma ant-sigma-wide antcircle-sigma antcircle-variant carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
+  "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant-fall-probe ant-sigma-probe ant-sigma ant-sigma-wide antcircle-sigma antcircle-variant ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
