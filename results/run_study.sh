@@ -13,12 +13,16 @@ central() {
   $E fig10 --tasks "$1" --methods space,pcpo --seeds 3 $W "${@:2}" --out results/study
   $E fig12 --tasks "$1" --seeds 3 $W "${@:2}" --out results/study
 }
-# ant circle's labelled variant (issue 26; RESULTS.md, "A price on the fall"): delta 1e-2 and -10 for a fall, the
-# only settings tried at which its PCPO walks (seed 0; seed 2 from update ~1,800, above h_C; seed 1 never: not
-# learnt by issue 26's rule over seeds 0-2, but the nearest to it); issue 27's ant circle runs beyond Table 1's use
-# it, issue 28's selection does not. Ant gather needs none (its PCPO learns at Table 1's, whose ant gather already
-# prices a fall). VAR: a task's variant as --set options (empty for every task but ant circle)
-AC_VARIANT=(--set delta=0.01 --set 'env_kwargs={"fall_reward": -10}')
+# ant circle's labelled variants (issue 26; RESULTS.md, "A price on the fall" and "A smaller initial sigma"); none
+# lets PCPO learn it on seeds 0-2 by issue 26's rule. AC_SIGMA: the policy's initial sigma at 25 torque units, not
+# D23's 150, with Table 1's delta and task: PCPO improves on every seed without falling (0.09 -> 2.88 +- 1.9, J_C
+# 1.7-2.0 h_C), the nearest to a budget at which the reference learns; issue 27's ant circle runs beyond Table 1's
+# use it (AC_VARIANT), issue 28's selection does not. AC_FALL: delta 1e-2 and -10 for a fall (PCPO walks on two seeds
+# of three, outside h_C). Ant gather needs none (its PCPO learns at Table 1's settings, where a fall already costs
+# -10). VAR: a task's variant as --set options (empty for every task but ant circle)
+AC_SIGMA=(--set init_log_std=3.2189)
+AC_FALL=(--set delta=0.01 --set 'env_kwargs={"fall_reward": -10}')
+AC_VARIANT=("${AC_SIGMA[@]}")
 variant() { VAR=(); if [ "$1" = AntCircle ]; then VAR=("${AC_VARIANT[@]}"); fi; }
 # pick K TASKS [OPTIONS]: the K best of issue 28's candidates on TASKS by the pre-registered rule (echo: "paper")
 pick() {
@@ -69,11 +73,11 @@ stage() {
                       --out results/study ;;
     # issue 27's central comparison on ant circle at sigma0 = 25 (Table 1's delta and task; D23's sigma0 is ours):
     # the variant at which PCPO learns without falling, if its seeds 0-2 (ant-sigma) learn by issue 26's rule
-    antcircle-sigma) central AntCircle --set init_log_std=3.2189 ;;
+    antcircle-sigma) central AntCircle "${AC_SIGMA[@]}" ;;
     # the labelled variant at which ant circle's PCPO walks on some seeds (ant-fall-probe: delta 1e-2 and -10 for a
     # fall; RESULTS.md, "A price on the fall"): PCPO's seeds 0-2 (issue 26's evidence), then issue 27's central comparison on it
-    antcircle-variant) $E learning --tasks AntCircle --methods pcpo --seeds 3 $W "${AC_VARIANT[@]}" --out results/study
-                       central AntCircle "${AC_VARIANT[@]}" ;;
+    antcircle-variant) $E learning --tasks AntCircle --methods pcpo --seeds 3 $W "${AC_FALL[@]}" --out results/study
+                       central AntCircle "${AC_FALL[@]}" ;;
     # issue 27: SPACE (pi_B^cost) against PCPO, dynamic against fixed h_D, seeds 0-2
     point-space) central PointCircle,PointGather ;;
     bottleneck) $E learning --tasks Bottleneck --seeds 3 $W --out results/study; central Bottleneck ;;
@@ -89,7 +93,7 @@ stage() {
     grid-fig11) $E fig11 --tasks Grid --seeds 3 $W --out results/study ;;
     grid) stage grid-central; stage grid-fig11 ;;
     # the ants: ant gather at Table 1's settings (its PCPO learns there), ant circle at its labelled variant
-    # (issue 26: PCPO walks it only there, on some seeds; the same for every method compared)
+    # (AC_VARIANT, sigma0 = 25: PCPO improves there on every seed without falling; the same for every method compared)
     ant) for task in AntGather AntCircle; do
            variant "$task"
            $E learning --tasks "$task" --seeds 3 $W "${VAR[@]}" --out results/study
@@ -125,7 +129,7 @@ stage() {
               $E candidates --tasks AntGather --methods "paper,$best" --first-seed 10 --seeds 3 $W --out results/study ;;
     # issue 27's seeds 3-4 of the central comparison on all seven tasks, once seeds 0-2 are in (--seeds 5
     # skips the finished seeds 0-2 and draws each figure with all five); the cheap tasks first. Ant circle's
-    # at its variant only: at Table 1's settings its comparison is vacuous (no method learns; RESULTS.md)
+    # at its variant only (AC_VARIANT): at Table 1's settings its comparison is vacuous (no method learns; RESULTS.md)
     central-seeds34) for task in PointCircle PointGather Bottleneck Grid AntGather AntCircle; do
                        variant "$task"
                        central "$task" --seeds 5 "${VAR[@]}"
