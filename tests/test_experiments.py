@@ -578,7 +578,8 @@ def test_claims_learning_table_says_n_a_for_one_seed(tmp_path, capsys):
     ("run_study.sh", ["point-learning", "ant-probe", "pc-batch", "point-space", "bottleneck", "grid-probe",
                       "grid-learning", "grid-central", "grid-fig11", "grid", "ant", "car-racing", "selection-points",
                       "selection-ant", "held-out", "antcircle-central", "ant-probe-long", "antgather-central",
-                      "carracing-central", "central-seeds34", "ant-fall-probe", "antcircle-variant", "ant-sigma-probe", "ant-sigma", "antcircle-sigma", "ant-sigma-wide"], 15),
+                      "carracing-central", "central-seeds34", "ant-fall-probe", "antcircle-variant", "ant-sigma-probe",
+                      "ant-sigma", "antcircle-sigma", "ant-sigma-wide"], 15),
     ("run_quick_traffic.sh", [], 12),
 ])
 def test_every_command_of_a_grid_script_is_a_valid_grid(tmp_path, capsys, script, stages, least):
