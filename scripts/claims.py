@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 import statistics
 from collections import Counter, OrderedDict
 from pathlib import Path
@@ -19,12 +20,32 @@ from pathlib import Path
 TASKS = ("PointCircle", "PointGather", "AntCircle", "AntGather", "Grid", "Bottleneck", "CarRacing")
 
 
-def load(out: Path, fig: str) -> list[dict]:
+def variant_of(method: str) -> str:
+    """The labelled variant (``--set``) a method's label ends with, `` [delta=0.01]`` (the grids'
+    ``variant_label``), or "". A preset's `` [preset NAME]`` configures SPACE alone and is no variant."""
+    found = re.search(r" \[[^\]]*\]$", method)
+    return "" if found is None or found.group(0).startswith(" [preset ") else found.group(0)
+
+
+def task_keys(rows) -> list[str]:
+    """The tasks of ``rows`` in TASKS' order, each followed by its labelled variants."""
+    def order(key):
+        base = key.split(" [")[0]
+        return (TASKS.index(base) if base in TASKS else len(TASKS), key)
+    return sorted({r["task"] for r in rows}, key=order)
+
+
+def load(out: Path, fig: str, variants_apart: bool = True) -> list[dict]:
     path = out / "summary.csv"
     if not path.is_file():
         return []
     with open(path, newline="") as f:
         rows = [r for r in csv.DictReader(f) if r["experiment"] == fig]
+    if variants_apart:
+        # a labelled variant's runs (the same seeds, other settings) are compared among themselves, as a task
+        # of their own ("AntCircle [init_log_std=3.2189]"): one comparison by algorithm mixed them with Table 1's
+        for r in rows:
+            r["task"] += variant_of(r["method"])
     # summary.csv keeps runs still in progress (with the updates they have): compare finished ones,
     # i.e. leave out a run shorter than the longest of its (task, method)
     longest = {}
@@ -103,7 +124,7 @@ def fig10(out):
     if not rows:
         return
     print("## Fig. 10: reward against cumulative constraint cost\n")
-    for task in TASKS:
+    for task in task_keys(rows):
         groups = by_method(rows, task)
         if not groups:
             continue
@@ -147,7 +168,7 @@ def options(out):
         return
     simple(out, "options", "Beyond the paper: SPACE with a baseline σ equal to the learner's, a divergence of the "
                            "means, a cap on the projection's KL")
-    for task in TASKS:
+    for task in task_keys(rows):
         groups = by_method(rows, task)
         if not groups:
             continue
@@ -173,7 +194,7 @@ def ratios(out):
         return
     print("## SPACE against each method of Fig. 10 (the main paper's summary claim)\n")
     cells, pairs = [], []
-    for task in TASKS:
+    for task in task_keys(rows):
         groups = by_method(rows, task)
         space = next((m for m in groups if m.startswith("SPACE")), None)
         if space is None:
@@ -192,7 +213,7 @@ def ratios(out):
                   "SPACE's final J_R beyond one pooled std"])
     for what, chosen in (("all pairs", pairs), ("PCPO, one pair per task", [p for p in pairs if p[1] == "PCPO"])):
         if chosen:
-            tasks = sorted({p[0] for p in chosen}, key=TASKS.index)
+            tasks = [t for t in task_keys({"task": p[0]} for p in chosen)]
             sides = Counter(p[4] for p in chosen)
             print(f"Averages over {what} ({len(chosen)} pairs; tasks {', '.join(tasks)}): "
                   f"{statistics.mean(p[2] for p in chosen):.2f}× the cumulative cost of SPACE (geometric mean "
@@ -208,7 +229,7 @@ def simple(out, fig, title):
     if not rows:
         return
     print(f"## {title}\n")
-    for task in TASKS:
+    for task in task_keys(rows):
         if by_method(rows, task):
             print(f"### {task}\n")
             summary_table(rows, task)
@@ -275,7 +296,7 @@ def learning(out):
     """The reference learners (experiment "learning"): final J_R and J_C against the initial policy's
     (update 1's batch is sampled from π^0), and whether each ends clearly above it — by more than
     3 seed stds of its final J_R — and, on the point tasks, at 70 % of PCPO's at the paper's budget."""
-    rows = load(out, "learning")
+    rows = load(out, "learning", variants_apart=False)  # each variant is a method row of its task here
     if not rows:
         return
     print("## Do the reference learners learn? TRPO (reward only) and PCPO\n")
@@ -353,8 +374,9 @@ def matrix(out):
     lower of the two curves' maxima)."""
     fig10_rows, fig12_rows = load(out, "fig10"), load(out, "fig12")
     cells, pairs = [], []
-    for task in TASKS:
-        space = [r for r in fig10_rows if r["task"] == task and r["algo"] == "space"]
+    for task in task_keys(fig10_rows):
+        # the paper's SPACE: a preset's runs are issue 28's, not this comparison's
+        space = [r for r in fig10_rows if r["task"] == task and r["algo"] == "space" and "[preset " not in r["method"]]
         pcpo = [r for r in fig10_rows if r["task"] == task and r["algo"] == "pcpo"]
         if not space or not pcpo:
             continue
@@ -370,8 +392,11 @@ def matrix(out):
         side = reward_side(s_jr, p_jr)
         fewer = s_cost < p_cost
         inside = (sum(r["constraint_met"] == "True" for r in space), sum(r["constraint_met"] == "True" for r in pcpo))
-        dyn = [r for r in fig12_rows if r["task"] == task and r["method"] == "SPACE, dynamic h_D" and r["seed"] in seeds]
-        fix = [r for r in fig12_rows if r["task"] == task and r["method"] == "SPACE, fixed h_D" and r["seed"] in seeds]
+        variant = variant_of(space[0]["method"])
+        dyn = [r for r in fig12_rows if r["task"] == task and r["method"] == "SPACE, dynamic h_D" + variant
+               and r["seed"] in seeds]
+        fix = [r for r in fig12_rows if r["task"] == task and r["method"] == "SPACE, fixed h_D" + variant
+               and r["seed"] in seeds]
         if dyn and fix:
             d_jr, f_jr = ms(r["final_return_discounted"] for r in dyn), ms(r["final_return_discounted"] for r in fix)
             dyn_cell = f"{fmt(*d_jr)} vs {fmt(*f_jr)}: **{reward_side(d_jr, f_jr)}**"
@@ -384,7 +409,8 @@ def matrix(out):
         learns = clearly_above(ms(progress(out, r["run_id"])[0]["return_discounted"] for r in pcpo), p_jr, pooled=True)
         if not learns:
             verdict += ", vacuous: PCPO does not learn"
-        pairs.append((task, p_cost / s_cost if s_cost > 0 else math.inf, gain(s_jr[0], p_jr[0]), learns))
+        if task in TASKS:  # the paper's average is over the study budget's tasks, not their labelled variants
+            pairs.append((task, p_cost / s_cost if s_cost > 0 else math.inf, gain(s_jr[0], p_jr[0]), learns))
         cells.append([task, len(seeds), f"{fmt(*s_jr)} vs {fmt(*p_jr)}: {side}",
                       f"{level:.3g}: {s_cost:.4g} vs {p_cost:.4g} (update {reach['SPACE'][0]} / {reach['PCPO'][0]})",
                       f"{fmt(*s_jc)} vs {fmt(*p_jc)} (h_C {space[0]['h_c']})",

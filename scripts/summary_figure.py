@@ -20,7 +20,10 @@ TASKS = ("PointCircle", "PointGather", "AntCircle", "AntGather", "Grid", "Bottle
 def panels(out: Path, experiment: str = "fig10", algos=("space", "pcpo")) -> OrderedDict:
     """task → method label → run directories, for the tasks where every one of ``algos`` has runs."""
     with open(out / "summary.csv", newline="") as f:
-        rows = [r for r in csv.DictReader(f) if r["experiment"] == experiment and r["algo"] in algos]
+        # the paper's methods at the study budget: not a labelled variant's runs nor a preset's (their labels
+        # end in "[...]"), which would join the same task's panel with the same seeds
+        rows = [r for r in csv.DictReader(f) if r["experiment"] == experiment and r["algo"] in algos
+                and "[" not in r["method"]]
     found = OrderedDict()
     for task in TASKS:
         methods = OrderedDict()

@@ -470,6 +470,40 @@ def test_claims_learning_and_matrix_sections_and_the_summary_figure(tmp_path):
     assert empty.returncode == 2 and empty.stderr.startswith("error:") and "Traceback" not in empty.stderr
 
 
+def test_claims_keep_a_labelled_variant_apart_from_the_table_1_comparison(tmp_path):
+    """A --set variant's fig10 runs (the same tasks and seeds, other settings) get their own fig10
+    section and matrix row, and leave the Table-1 row and the paper's average alone: they were
+    mixed into one SPACE-against-PCPO comparison by algorithm, seeds 0-1 twice."""
+    import statistics
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    out = tmp_path / "study"
+    common = ["--tasks", "PointGather", "--methods", "space,pcpo", "--updates", "3", "--batch-size", "300",
+              "--seeds", "2", "--out", str(out), "--workers", "1"]
+    assert main(["experiment", "fig10", *common]) == 0
+    assert main(["experiment", "fig10", *common, "--set", "delta=0.01"]) == 0
+    script = Path(__file__).resolve().parent.parent / "scripts" / "claims.py"
+    text = subprocess.run([sys.executable, str(script), str(out)], capture_output=True, text=True, check=True).stdout
+    fig10 = [r for r in read_summary(out / "summary.csv") if r["experiment"] == "fig10"]
+    for task, wide in (("PointGather", False), ("PointGather [delta=0.01]", True)):
+        runs = [r for r in fig10 if r["algo"] == "space" and ("[delta=0.01]" in r["method"]) == wide]
+        assert len(runs) == 2
+        row = next(ln for ln in text.splitlines() if ln.startswith(f"| {task} | 2 |"))
+        mean = statistics.mean(float(r["final_return_discounted"]) for r in runs)
+        assert row.split("|")[3].strip().startswith(f"{mean:.3g} ± "), (task, row)
+        assert f"### {task}\n" in text
+    assert "over these 1 tasks (PointGather)" in text
+    import importlib.util
+    spec = importlib.util.spec_from_file_location("summary_figure", script.parent / "summary_figure.py")
+    figure = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(figure)
+    drawn = figure.panels(out)["PointGather"]
+    assert sorted(drawn) == ["PCPO", "SPACE (π_B^cost)"] and all(len(d) == 2 for d in drawn.values())
+    assert not any("delta0.01" in str(d) for ds in drawn.values() for d in ds)
+
+
 def test_claims_budget_question_reads_the_paper_runs_prefix(tmp_path):
     """scripts/claims.py --paper: the 200 × 50,000 curve is the first 200 updates of the paper-budget
     runs (read there, not run again); each budget's distance from the paper budget's curve is the
