@@ -341,8 +341,11 @@ def test_heading_is_the_yaw_of_the_rotated_x_axis():
     # a pure yaw is recovered exactly (mod 2π); the roll about x does not change it
     np.testing.assert_allclose(np.angle(np.exp(1j * (heading - yaw))), 0.0, atol=1e-12)
     np.testing.assert_allclose(robots.heading(np.array([3, 1])), heading[[3, 1]])
-    # the numba kernel is numpy's formula bit for bit (all copies, a selection, random quaternions)
+    # the numba kernel is the reference's formula bit for bit (all copies, a selection, random quaternions),
+    # and within one ulp of numpy's own arctan2 (a vectorised routine of its own on AVX-512 CPUs)
     assert np.array_equal(heading, robots.numpy_heading())
+    w, x, y, z = robots.qpos[:, 3:7].T
+    np.testing.assert_array_max_ulp(heading, np.arctan2(2.0 * (x * y + w * z), w * w + x * x - y * y - z * z), 1)
     assert np.array_equal(robots.heading(np.array([3, 1, 150])), robots.numpy_heading(np.array([3, 1, 150])))
     robots.qpos[:, 3:7] = rng.normal(size=(n, 4))
     assert np.array_equal(robots.heading(), robots.numpy_heading())

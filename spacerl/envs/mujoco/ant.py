@@ -189,10 +189,14 @@ class AntRobots(Robots):
         return out
 
     def numpy_heading(self, idx: np.ndarray | None = None) -> np.ndarray:
-        """:meth:`heading` in numpy, the reference the kernel is tested against."""
+        """:meth:`heading` in numpy, the reference the kernel is tested against: numpy's products and
+        sums, then the C library's atan2 per copy, as the kernel calls it. (``np.arctan2`` is not that
+        reference everywhere: on CPUs with AVX-512 numpy has its own vectorised routine, which differs
+        from the C library's by one ulp in 7,362 of 100,000 random pairs, measured 2026-12-25.)"""
         q = self.qpos[:, 3:7] if idx is None else self.qpos[idx, 3:7]
         w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-        return np.arctan2(2.0 * (x * y + w * z), w * w + x * x - y * y - z * z)
+        return np.array([math.atan2(a, b) for a, b in zip(2.0 * (x * y + w * z), w * w + x * x - y * y - z * z)],
+                        dtype=float)
 
     def fallen(self) -> np.ndarray:
         """Diverged, non-finite or with the torso outside ``_Z_RANGE``: one numba loop
