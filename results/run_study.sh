@@ -111,6 +111,9 @@ stage() {
     # issue 27's central comparison on car-racing alone (its PCPO runs are the learning grid's), before
     # its TRPO and fig11 runs: each car-racing run is about 2 hours at one thread (docs/benchmarks.md)
     carracing-central) central CarRacing ;;
+    # car-racing's SPACE and PCPO at seed 0 before the other seeds (2026-12-25): whether PCPO learns car-racing at
+    # the study budget (issue 26's question) is then known after two runs instead of four; its other runs follow
+    carracing-first) $E fig10 --tasks CarRacing --methods space,pcpo --seeds 1 $W --out results/study ;;
     # issue 28's selection (results/RESULTS.md: the protocol, fixed before its runs; scripts/select_candidates.py
     # ranks by it). Stage 1: every candidate on the point tasks, seeds 0-2
     selection-points) $E candidates --tasks PointCircle,PointGather --seeds 3 $W --out results/study ;;
@@ -138,5 +141,5 @@ stage() {
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
-run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central ant-fall-probe ant-sigma-probe ant-sigma ant-sigma-wide antcircle-sigma antcircle-variant carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
-  "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant-fall-probe ant-sigma-probe ant-sigma ant-sigma-wide antcircle-sigma antcircle-variant ant car-racing carracing-central selection-points selection-ant held-out central-seeds34" "$@"
+run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central ant-fall-probe ant-sigma-probe ant-sigma ant-sigma-wide antcircle-sigma antcircle-variant carracing-first carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
+  "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant-fall-probe ant-sigma-probe ant-sigma ant-sigma-wide antcircle-sigma antcircle-variant ant car-racing carracing-first carracing-central selection-points selection-ant held-out central-seeds34" "$@"

@@ -613,7 +613,7 @@ def test_claims_learning_table_says_n_a_for_one_seed(tmp_path, capsys):
                       "grid-learning", "grid-central", "grid-fig11", "grid", "ant", "car-racing", "selection-points",
                       "selection-ant", "held-out", "antcircle-central", "ant-probe-long", "antgather-central",
                       "carracing-central", "central-seeds34", "ant-fall-probe", "antcircle-variant", "ant-sigma-probe",
-                      "ant-sigma", "antcircle-sigma", "ant-sigma-wide"], 15),
+                      "ant-sigma", "antcircle-sigma", "ant-sigma-wide", "carracing-first"], 15),
     ("run_quick_traffic.sh", [], 12),
 ])
 def test_every_command_of_a_grid_script_is_a_valid_grid(tmp_path, capsys, script, stages, least):
