@@ -123,13 +123,14 @@ stage() {
     selection-ant) keep=$(pick 3 PointCircle,PointGather) || return 2
                    $E learning --tasks AntCircle --methods pcpo --seeds 3 $W --out results/study
                    $E candidates --tasks AntCircle --methods "$keep" --seeds 3 $W --out results/study ;;
-    # the chosen configuration, unchanged, on the four held-out tasks, seeds 10-12 (used nowhere in the
-    # selection), against PCPO and the paper's SPACE on the same seeds
+    # the chosen configuration, unchanged, on the four held-out tasks, seeds 3-5 (used nowhere in the selection;
+    # until 2026-12-25 12:31 UTC, before any selection run, seeds 10-12: RESULTS.md, the protocol's sixth reading),
+    # against PCPO and the paper's SPACE on the same seeds, whose seeds 3-4 are central-seeds34's runs
     held-out) best=$(pick 1 PointCircle,PointGather,AntCircle) || return 2
-              $E learning --tasks Grid,Bottleneck,CarRacing --methods pcpo --first-seed 10 --seeds 3 $W --out results/study
-              $E candidates --tasks Grid,Bottleneck,CarRacing --methods "paper,$best" --first-seed 10 --seeds 3 $W --out results/study
-              $E learning --tasks AntGather --methods pcpo --first-seed 10 --seeds 3 $W --out results/study
-              $E candidates --tasks AntGather --methods "paper,$best" --first-seed 10 --seeds 3 $W --out results/study ;;
+              $E learning --tasks Grid,Bottleneck,CarRacing --methods pcpo --first-seed 3 --seeds 3 $W --out results/study
+              $E candidates --tasks Grid,Bottleneck,CarRacing --methods "paper,$best" --first-seed 3 --seeds 3 $W --out results/study
+              $E learning --tasks AntGather --methods pcpo --first-seed 3 --seeds 3 $W --out results/study
+              $E candidates --tasks AntGather --methods "paper,$best" --first-seed 3 --seeds 3 $W --out results/study ;;
     # issue 27's seeds 3-4 of the central comparison on all seven tasks, once seeds 0-2 are in (--seeds 5
     # skips the finished seeds 0-2 and draws each figure with all five); the cheap tasks first. Ant circle's
     # at its variant only (AC_VARIANT): at Table 1's settings its comparison is vacuous (no method learns; RESULTS.md)
