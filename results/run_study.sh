@@ -24,9 +24,10 @@ AC_SIGMA=(--set init_log_std=3.2189)
 AC_FALL=(--set delta=0.01 --set 'env_kwargs={"fall_reward": -10}')
 AC_VARIANT=("${AC_SIGMA[@]}")
 variant() { VAR=(); if [ "$1" = AntCircle ]; then VAR=("${AC_VARIANT[@]}"); fi; }
-# pick K TASKS [OPTIONS]: the K best of issue 28's candidates on TASKS by the pre-registered rule (echo: "paper")
+# pick K TASKS [OPTIONS]: the K best of issue 28's candidates on TASKS by the pre-registered rule (echo: "paper",
+# or the first K of STUDY_PICK's comma-separated stand-ins: scripts/grid_left.py counts the runs they will be)
 pick() {
-  if [ -n "${STUDY_ECHO:-}" ]; then echo paper; return; fi
+  if [ -n "${STUDY_ECHO:-}" ]; then echo "${STUDY_PICK:-paper}" | cut -d, -f"1-$1"; return; fi
   $PY scripts/select_candidates.py results/study --keep "$1" --names --tasks "$2" "${@:3}"
 }
 stage() {

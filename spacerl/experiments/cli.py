@@ -48,7 +48,9 @@ def add_experiment_parser(sub) -> None:
     p.add_argument("--retries", type=cli_args.non_negative_int, default=2, metavar="N",
                    help="times a run whose worker process died is resumed from its checkpoint (default 2); a run "
                         "that raises an error is not retried")
-    p.add_argument("--dry-run", action="store_true", help="list the runs and exit")
+    p.add_argument("--dry-run", action="store_true",
+                   help="list the runs and exit; with --out, each run's state there (done, at update K, new) and its "
+                        "time left at the seconds per update measured in OUT's runs")
 
 
 def run_experiment(name: str, tasks: list[str], seeds: int, out: str | Path, budget: str = "quick",
@@ -129,26 +131,42 @@ def command_line(args) -> str:
     return " ".join(shlex.quote(p) for p in parts)
 
 
-def cmd_experiment(args) -> int:
+def _tasks_and_methods(args) -> tuple[list[str], list[str] | None]:
     tasks = [t.strip() for t in args.tasks.split(",") if t.strip()]
     if tasks == ["all"]:
         tasks = list(TASKS)
     if not tasks:
         raise SpaceRLError("--tasks is empty")
+    return tasks, ([a.strip() for a in args.methods.split(",") if a.strip()] if args.methods else None)
+
+
+def planned_specs(args) -> dict:
+    """{run id: RunSpec} of the runs an ``experiment`` command line (parsed) would run, in its order."""
+    tasks, algos = _tasks_and_methods(args)
+    names = EXPERIMENTS if args.name == "all" else (args.name,)
+    return {s.run_id: s for n in names for s in expand(n, tasks, args.seeds, args.budget, args.updates,
+                                                       args.batch_size, args.first_seed, algos,
+                                                       experiment_settings(args.set), args.preset)}
+
+
+def cmd_experiment(args) -> int:
+    tasks, algos = _tasks_and_methods(args)
     if args.out is None and not args.dry_run:
         raise SpaceRLError("experiment needs --out DIR (only --dry-run, which writes nothing, goes without)")
     if args.out is not None:
         cli_args.check_output(args.out, "output directory", is_dir=True)
-    algos = [a.strip() for a in args.methods.split(",") if a.strip()] if args.methods else None
     settings = experiment_settings(args.set)
     if args.dry_run:
-        names = EXPERIMENTS if args.name == "all" else (args.name,)
-        specs = {s.run_id: s for n in names for s in expand(n, tasks, args.seeds, args.budget, args.updates,
-                                                           args.batch_size, args.first_seed, algos, settings,
-                                                           args.preset)}
+        specs = planned_specs(args)
+        left = None
+        if args.out is not None and (Path(args.out) / "runs").is_dir():
+            from spacerl.experiments.left import describe, runs_left, summary
+
+            left = {r.run_id: r for r in runs_left(args.out, specs.values())}
         for s in specs.values():
-            print(f"{s.run_id}: {s.label}, {s.updates} updates of {s.settings['batch_size']:,} samples")
-        print(f"{len(specs)} runs")
+            state = "" if left is None else describe(left[s.run_id])
+            print(f"{s.run_id}: {s.label}, {s.updates} updates of {s.settings['batch_size']:,} samples{state}")
+        print(f"{len(specs)} runs" if left is None else summary(list(left.values()), args.out))
         return 0
     from spacerl.experiments.runner import sweep_summary
 
