@@ -1,5 +1,6 @@
 """The one-page summary of an experiment directory (issue 27): per task, J_R against the cumulative
-cost of SPACE (fig10) and PCPO, seed mean ± std, seven small panels side by side.
+cost of SPACE (fig10) and PCPO, seed mean ± std, one small panel per task side by side, and one
+per labelled variant of a task (``--set``, e.g. ant circle at σ⁰ = 25) after that task's.
 
 Usage: python scripts/summary_figure.py results/study [--out results/study/summary_space_pcpo.png]
 """
@@ -8,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import re
 import sys
 from collections import OrderedDict
 from pathlib import Path
@@ -17,22 +19,35 @@ from spacerl.plotting import plot_cost_reward_panels
 TASKS = ("PointCircle", "PointGather", "AntCircle", "AntGather", "Grid", "Bottleneck", "CarRacing")
 
 
+def _variant(method: str) -> str:
+    """The labelled variant (``--set``) a method's label ends with, `` [delta=0.01]``, or "";
+    a preset's `` [preset NAME]`` is a SPACE beyond the paper, not a budget variant (None)."""
+    found = re.search(r" \[[^\]]*\]$", method)
+    if found is None:
+        return ""
+    return None if found.group(0).startswith(" [preset ") else found.group(0)
+
+
 def panels(out: Path, experiment: str = "fig10", algos=("space", "pcpo")) -> OrderedDict:
-    """task → method label → run directories, for the tasks where every one of ``algos`` has runs."""
+    """panel → method label → run directories, for each task (and each labelled variant of a task, a
+    panel of its own after the task's, "AntCircle [init_log_std=3.2189]") where every one of ``algos``
+    has runs. A variant's runs have the same seeds as Table 1's and are never drawn in the same panel;
+    a preset's runs (issue 28's SPACE beyond the paper) are not drawn."""
     with open(out / "summary.csv", newline="") as f:
-        # the paper's methods at the study budget: not a labelled variant's runs nor a preset's (their labels
-        # end in "[...]"), which would join the same task's panel with the same seeds
         rows = [r for r in csv.DictReader(f) if r["experiment"] == experiment and r["algo"] in algos
-                and "[" not in r["method"]]
+                and _variant(r["method"]) is not None]
+    variants = {task: sorted({_variant(r["method"]) for r in rows if r["task"] == task} - {""}) for task in TASKS}
     found = OrderedDict()
     for task in TASKS:
-        methods = OrderedDict()
-        for algo in algos:
-            chosen = [r for r in rows if r["task"] == task and r["algo"] == algo]
-            if chosen:
-                methods[chosen[0]["method"]] = [out / "runs" / r["run_id"] for r in chosen]
-        if len(methods) == len(algos):
-            found[task] = methods
+        for variant in ["", *variants[task]]:
+            methods = OrderedDict()
+            for algo in algos:
+                chosen = [r for r in rows if r["task"] == task and r["algo"] == algo and _variant(r["method"]) == variant]
+                if chosen:
+                    label = chosen[0]["method"]
+                    methods[label[:len(label) - len(variant)]] = [out / "runs" / r["run_id"] for r in chosen]
+            if len(methods) == len(algos):
+                found[task + variant] = methods
     return found
 
 

@@ -499,9 +499,15 @@ def test_claims_keep_a_labelled_variant_apart_from_the_table_1_comparison(tmp_pa
     spec = importlib.util.spec_from_file_location("summary_figure", script.parent / "summary_figure.py")
     figure = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(figure)
-    drawn = figure.panels(out)["PointGather"]
+    found = figure.panels(out)
+    drawn = found["PointGather"]
     assert sorted(drawn) == ["PCPO", "SPACE (π_B^cost)"] and all(len(d) == 2 for d in drawn.values())
     assert not any("delta0.01" in str(d) for ds in drawn.values() for d in ds)
+    # the variant has a panel of its own, after its task's, its methods named without the variant's suffix
+    assert list(found) == ["PointGather", "PointGather [delta=0.01]"]
+    wide = found["PointGather [delta=0.01]"]
+    assert sorted(wide) == ["PCPO", "SPACE (π_B^cost)"] and all(len(d) == 2 for d in wide.values())
+    assert all("delta0.01" in str(d) for ds in wide.values() for d in ds)
 
 
 def test_claims_budget_question_reads_the_paper_runs_prefix(tmp_path):
