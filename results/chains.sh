@@ -37,14 +37,26 @@ run_stages() {
   done
   trap 'kill 0' INT TERM  # stopping the script stops its chains and their runs (each resumes next time)
   for ((c = 1; c <= ${CHAINS:-2}; c++)); do
-    _chain "$c" &
+    _chain "${STUDY_ECHO_CHAIN:-$c}" &
     if [ "$c" -lt "${CHAINS:-2}" ]; then sleep 20; fi  # the first chain takes its first run's lock before the next one looks
   done
   wait
 }
+# SPREAD_STAGES (a script sets it before run_stages): stages whose runs are better not run two at a time. Two of
+# car-racing's runs side by side took 12.9 and 11.6 s per update, one beside an ant run 10.9 s (2026-12-25, one torch
+# thread each). With two chains or more, chain 1 takes them first and the others last, so that each chain pairs them
+# with other work; one chain (and STUDY_ECHO) keeps the order given. STUDY_ECHO_CHAIN=N prints chain N's order.
+_ordered() {
+  local c=$1 s spread=" ${SPREAD_STAGES:-} " first=() rest=()
+  if [ "${CHAINS:-2}" -le 1 ] && [ -z "${STUDY_ECHO_CHAIN:-}" ]; then echo "${stages[@]}"; return; fi
+  for s in "${stages[@]}"; do
+    if [[ "$spread" == *" $s "* ]]; then first+=("$s"); else rest+=("$s"); fi
+  done
+  if [ "$c" -eq 1 ]; then echo "${first[@]}" "${rest[@]}"; else echo "${rest[@]}" "${first[@]}"; fi
+}
 _chain() {
   local s
-  for s in "${stages[@]}"; do
+  for s in $(_ordered "$1"); do
     echo "$(date -u +%FT%H:%M) chain $1: stage $s"
     if [ "$s" = which-spacerl ]; then
       $PY -c 'import spacerl; print("spacerl from", spacerl.__file__)'

@@ -77,6 +77,7 @@ stage() {
     antcircle-sigma) central AntCircle "${AC_SIGMA[@]}" ;;
     # the labelled variant at which ant circle's PCPO walks on some seeds (ant-fall-probe: delta 1e-2 and -10 for a
     # fall; RESULTS.md, "A price on the fall"): PCPO's seeds 0-2 (issue 26's evidence), then issue 27's central comparison on it
+    # (optional since 2026-12-25, when ant circle's later runs moved to AC_SIGMA: last in the default order)
     antcircle-variant) $E learning --tasks AntCircle --methods pcpo --seeds 3 $W "${AC_FALL[@]}" --out results/study
                        central AntCircle "${AC_FALL[@]}" ;;
     # issue 27: SPACE (pi_B^cost) against PCPO, dynamic against fixed h_D, seeds 0-2
@@ -143,5 +144,7 @@ stage() {
     *) echo "error: unknown stage $1" >&2; return 2 ;;
   esac
 }
-run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-probe grid-learning grid-central antcircle-central ant-probe-long antgather-central ant-fall-probe ant-sigma-probe ant-sigma ant-sigma-wide antcircle-sigma antcircle-variant carracing-first carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34" \
+# car-racing's stages: with two chains, chain 1 runs them first and chain 2 last (results/chains.sh, SPREAD_STAGES)
+SPREAD_STAGES="carracing-first carracing-central car-racing"
+run_stages "point-learning ant-probe pc-batch point-space bottleneck grid-learning grid-central antcircle-central ant-probe-long antgather-central ant-fall-probe ant-sigma-probe ant-sigma ant-sigma-wide antcircle-sigma carracing-first carracing-central grid-fig11 selection-points selection-ant ant car-racing held-out central-seeds34 antcircle-variant grid-probe" \
   "point-learning ant-probe ant-probe-long pc-batch point-space bottleneck grid-probe grid-learning grid-central grid-fig11 grid ant-central antcircle-central antgather-central ant-fall-probe ant-sigma-probe ant-sigma ant-sigma-wide antcircle-sigma antcircle-variant ant car-racing carracing-first carracing-central selection-points selection-ant held-out central-seeds34" "$@"

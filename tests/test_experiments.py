@@ -643,6 +643,33 @@ def test_every_command_of_a_grid_script_is_a_valid_grid(tmp_path, capsys, script
         assert main(["experiment", *args, "--dry-run"]) == 0, (args, capsys.readouterr().err)
 
 
+def test_the_study_script_spreads_car_racing_over_its_chains():
+    """With two chains, chain 1 runs SPREAD_STAGES (car-racing's) first and chain 2 last, so that two car-racing
+    runs do not run side by side; both print the same experiments, and one chain keeps the given order."""
+    import os
+    import subprocess
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parent.parent / "results" / "run_study.sh"
+
+    def echo(*extra, **env):
+        done = subprocess.run(["bash", str(script), *extra], capture_output=True, text=True, timeout=120,
+                              env={**os.environ, "STUDY_ECHO": "1", **env})
+        assert done.returncode == 0, done.stderr
+        stages = [ln.split()[-1] for ln in done.stdout.splitlines() if ": stage " in ln]
+        return stages, sorted(ln for ln in done.stdout.splitlines() if ln.startswith("experiment "))
+
+    car = ["carracing-first", "carracing-central", "car-racing"]
+    given, given_cmds = echo()
+    first, first_cmds = echo(STUDY_ECHO_CHAIN="1")
+    last, last_cmds = echo(STUDY_ECHO_CHAIN="2")
+    assert first[:3] == car and last[-3:] == car and given[:3] != car and given[-3:] != car
+    assert sorted(first) == sorted(last) == sorted(given) and first_cmds == last_cmds == given_cmds
+    assert [s for s in first if s not in car] == [s for s in given if s not in car]
+    # an explicit list on one chain runs as given
+    assert echo("ant", "carracing-first")[0] == ["ant", "carracing-first"]
+
+
 def test_a_grid_script_names_an_unknown_stage_in_one_error_line():
     """A misspelt stage stops the script before anything runs: one ``error:`` line listing the
     stages, exit status 2."""
