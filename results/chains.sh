@@ -5,7 +5,7 @@
 # Every experiment is resumable: finished runs are skipped, interrupted ones resumed from their
 # committed checkpoints, so re-running a script on any machine continues where it stopped. Two
 # runs at a time, one torch thread each: CHAINS (default 2) copies of the stage list run side by
-# side, each experiment with one worker, and share the grid through the runs' lock files (a chain
+# side (SPREAD_STAGES first on chain 1 and last on the others, below), each experiment with one worker, and share the grid through the runs' lock files (a chain
 # skips a run the other holds and goes on; the chain that finishes an experiment last writes its
 # complete figure), so that no core idles at the end of an experiment with an odd number of runs.
 # Each experiment goes through cpuslot (the machine's job queue, or scripts/cpuslot). With
