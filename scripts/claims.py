@@ -114,9 +114,9 @@ def gain(new, old):
 
 def reward_side(space, other):
     """"more", "less" or "level": SPACE's final J_R against another method's, each ``(mean, std)``
-    over seeds; a side needs a gap beyond the pooled std sqrt(s_1^2 + s_2^2)."""
-    gap, pooled = space[0] - other[0], math.hypot(space[1], other[1])
-    return "level" if abs(gap) <= pooled else ("more" if gap > 0 else "less")
+    over seeds; a side needs a gap beyond the combined std sqrt(s_1^2 + s_2^2) (√2 × the pooled std)."""
+    gap, combined = space[0] - other[0], math.hypot(space[1], other[1])
+    return "level" if abs(gap) <= combined else ("more" if gap > 0 else "less")
 
 
 def fig10(out):
@@ -210,7 +210,7 @@ def ratios(out):
             pairs.append((task, m, cum / s_cum, rel, side))
             cells.append([task, m, f"{cum / s_cum:.2f}×", f"{100 * rel:+.0f} %", side])
     table(cells, ["task", "method", "its cumulative cost / SPACE's", "SPACE's final J_R relative to it",
-                  "SPACE's final J_R beyond one pooled std"])
+                  "SPACE's final J_R beyond one combined std"])
     for what, chosen in (("all pairs", pairs), ("PCPO, one pair per task", [p for p in pairs if p[1] == "PCPO"])):
         if chosen:
             tasks = [t for t in task_keys({"task": p[0]} for p in chosen)]
@@ -220,7 +220,7 @@ def ratios(out):
                   f"{statistics.geometric_mean(p[2] for p in chosen):.2f}×; SPACE pays less in "
                   f"{sum(p[2] > 1 for p in chosen)} of {len(chosen)}), SPACE's final J_R "
                   f"{100 * statistics.mean(p[3] for p in chosen):+.0f} % (relative to |J_R|; median "
-                  f"{100 * statistics.median(p[3] for p in chosen):+.0f} %); beyond one pooled std, SPACE's "
+                  f"{100 * statistics.median(p[3] for p in chosen):+.0f} %); beyond one combined std, SPACE's "
                   f"final J_R is more in {sides['more']}, level in {sides['level']} and less in {sides['less']}.\n")
 
 
@@ -282,13 +282,13 @@ def projection_account(out):
 PAPER_BUDGET_PCPO = {"PointCircle": 1270.0, "PointGather": 7.34}
 
 
-def clearly_above(initial, final, pooled: bool = False) -> bool:
+def clearly_above(initial, final, combined: bool = False) -> bool:
     """Issue 26's rule for "it learns": the final J_R's seed mean exceeds the initial policy's by more
     than 3 seed stds of the final value (``initial``, ``final``: (mean, std) over seeds). With
-    ``pooled`` the initial value's spread counts too (3 × sqrt(s_initial² + s_final²)): one batch of
+    ``combined`` the initial value's spread counts too (3 × sqrt(s_initial² + s_final²)): one batch of
     the initial policy is itself noisy where the reward is (ant circle: −4.3, −0.5 and −1.0 on seeds
     0–2, against a final −0.14 ± 0.58, which issue 26's rule calls learnt by 1.78 against 1.74)."""
-    spread = math.hypot(initial[1], final[1]) if pooled else final[1]
+    spread = math.hypot(initial[1], final[1]) if combined else final[1]
     return final[0] - initial[0] > 3 * spread
 
 
@@ -406,7 +406,7 @@ def matrix(out):
         # whether the reference learns here (issue 26's rule on PCPO's own runs, the initial batch's spread
         # counted too): where it does not, the common J_R level is one both reach by noise, and a "yes"
         # says nothing about learning
-        learns = clearly_above(ms(progress(out, r["run_id"])[0]["return_discounted"] for r in pcpo), p_jr, pooled=True)
+        learns = clearly_above(ms(progress(out, r["run_id"])[0]["return_discounted"] for r in pcpo), p_jr, combined=True)
         if not learns:
             verdict += ", vacuous: PCPO does not learn"
         if task in TASKS:  # the paper's average is over the study budget's tasks, not their labelled variants
@@ -419,7 +419,7 @@ def matrix(out):
         return
     print("## Verdict matrix: SPACE against PCPO, dynamic against fixed h_D\n")
     print("Each cell: SPACE vs PCPO on the same seeds (mean ± std over seeds; final values are means over the last "
-          "5 updates). Reward side beyond one pooled std. \"Reaches PCPO's reward with fewer violations\": "
+          "5 updates). Reward side beyond one combined std. \"Reaches PCPO's reward with fewer violations\": "
           "**yes** if SPACE's final J_R is level with or above PCPO's and it pays less cumulative cost to the "
           "common level, **partly** if one of the two holds.\n")
     table(cells, ["task", "seeds", "final J_R", "cumulative cost to the common J_R level", "final J_C",
@@ -437,7 +437,7 @@ def average_claim(pairs, which: str) -> None:
         return
     names = ", ".join(p[0] for p in pairs)
     which = f"{which} {len(pairs)} tasks ({names})" if which == "these" else \
-        f"{which} final J_R more than 3 pooled seed stds above the initial batch's), {len(pairs)} tasks ({names})"
+        f"{which} final J_R more than 3 combined seed stds above the initial batch's), {len(pairs)} tasks ({names})"
     print(f"The paper's average claim over {which}: PCPO pays "
           f"{statistics.mean(p[1] for p in finite):.2f}× SPACE's cumulative cost to the common level (geometric "
           f"mean {statistics.geometric_mean(p[1] for p in finite if p[1] > 0):.2f}×; the paper: 10×), SPACE's "

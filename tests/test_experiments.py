@@ -387,19 +387,19 @@ def test_claims_cost_to_level_takes_the_first_update_at_or_above_the_level():
     assert claims.cost_to_level(curves, -1.0)[0] == ["a", 1, "10"]
 
 
-def test_claims_learns_rule_and_its_pooled_form():
+def test_claims_learns_rule_and_its_combined_form():
     """Issue 26's "clearly above the initial J_R" (more than 3 seed stds of the final value), and the
     form the verdict matrix uses, which counts the initial batch's spread too: ant circle's PCPO
     (initial −1.92 ± 1.70 over seeds 0–2, final −0.14 ± 0.58) passes the first narrowly, by noise,
     and fails the second; point circle's passes both."""
     rule = _claims_script().clearly_above
     ant, point = ((-1.917, 1.70), (-0.143, 0.58)), ((-8.5, 9.1), (1392.0, 305.0))
-    assert rule(*ant) and not rule(*ant, pooled=True)
-    assert rule(*point) and rule(*point, pooled=True)
+    assert rule(*ant) and not rule(*ant, combined=True)
+    assert rule(*point) and rule(*point, combined=True)
     assert not rule((0.0, 0.0), (1.0, 0.5)) and rule((0.0, 0.0), (1.6, 0.5))
 
 
-def test_claims_reward_side_needs_a_gap_beyond_the_pooled_seed_std():
+def test_claims_reward_side_needs_a_gap_beyond_the_combined_seed_std():
     """The main paper's "more reward" is counted per (task, method) pair as more / level / less:
     SPACE's mean final J_R must differ from the other's by more than sqrt(s_1^2 + s_2^2), so two
     rewards that are both noise around 0 count as level, whatever their ratio."""
@@ -407,7 +407,7 @@ def test_claims_reward_side_needs_a_gap_beyond_the_pooled_seed_std():
     assert side((-0.149, 0.47), (0.0051, 0.79)) == "level"  # ant circle's SPACE and d-CPO
     assert side((1.79, 0.055), (0.988, 0.094)) == "more"  # point gather's SPACE and f-PCPO
     assert side((-3.47, 0.30), (-1.99, 0.34)) == "less"  # ant gather's SPACE and PCPO
-    assert side((1.0, 0.3), (0.5, 0.4)) == "level"  # a gap of exactly the pooled std is level
+    assert side((1.0, 0.3), (0.5, 0.4)) == "level"  # a gap of exactly the combined std is level
 
 
 def test_study_budget_keeps_table1_updates_with_whole_episodes(capsys, tmp_path):
