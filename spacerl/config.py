@@ -105,8 +105,9 @@ class TrainConfig:
                                            "value (e.g. 0, the learner's initial on most tasks); default: theirs")
     max_divergence_kl: float | None = _help("beyond the paper: the largest KL of SPACE's divergence projection in "
                                             "one update (default none: the paper's, uncapped)")
-    divergence_gradient: str = _help("both: score-function + direct gradient of the KL term in a (the paper's); "
-                                     "score: surrogate only; direct, beyond the paper: the KL term alone, so a "
+    divergence_gradient: str = _help("both: score-function + direct gradient of the KL term in a (spacerl's default, since D "
+                                     "depends on θ directly: docs/specification.md D4); score: the surrogate's "
+                                     "gradient only, as the paper writes a; direct, beyond the paper: the KL term alone, so a "
                                      "does not credit actions that end an episode with the divergence they save",
                                      "both")
     # discounting and GAE (Table 1)
